@@ -49,7 +49,8 @@ class ControllerSettings(BaseModel):
     linear_gain: float = Field(default=2.5, gt=0.0, description="m/s of forward speed per m of distance error near the follow distance (farther, the braking-limited square-root law takes over)")
     angular_gain: float = Field(default=2.0, gt=0.0, description="rad/s of turn rate per rad of bearing")
     feedforward_gain: float = Field(default=1.0, ge=0.0, le=1.5, description="share of the person's radial speed fed forward (0 = pure P)")
-    feedforward_tau_s: float = Field(default=0.4, gt=0.0, description="smoothing time constant of the radial speed estimate, s")
+    feedforward_tau_s: float = Field(default=0.4, gt=0.0, description="smoothing time constant of the radial speed estimate while the person speeds up, s")
+    feedforward_fall_tau_s: float = Field(default=0.1, gt=0.0, description="smoothing time constant while the person slows down (a person can stop within a step; a slow estimate drives the robot on into them), s")
     max_linear_mps: float = Field(default=1.3, gt=0.0, description="forward speed limit, m/s")
     max_reverse_mps: float = Field(default=0.25, ge=0.0, description="backward speed limit when the person comes too close (0: never reverse), m/s")
     max_angular_rps: float = Field(default=1.5, gt=0.0, description="turn rate limit, rad/s")
@@ -97,23 +98,31 @@ def _ramp(current: float, target: float, up: float, down: float, dt: float) -> f
     return current + _clip(target - current, -limit, limit)
 
 
-def closing_speed(error_m: float, gain: float, decel_mps2: float) -> float:
-    """Speed that closes a distance error: ``gain * e`` near the goal, ``sqrt(2 a |e|)`` far from it.
+def braking_speed(gap_m: float, decel_mps2: float, reaction_s: float) -> float:
+    """Fastest speed from which a base that brakes at ``decel_mps2`` after ``reaction_s`` s still
+    stops within ``gap_m``: the root of ``v * reaction + v^2 / (2 decel) = gap``."""
+    a_tau = decel_mps2 * reaction_s
+    return math.sqrt(a_tau * a_tau + 2.0 * decel_mps2 * max(0.0, gap_m)) - a_tau
 
-    The square-root branch is the fastest approach from which a base braking at ``decel_mps2``
-    still arrives at the follow distance without overshoot; the linear branch (below
-    ``2 a / gain^2``) settles the rest with time constant ``1 / gain``. A pure P law with a
-    gain low enough to be safe far away creeps over the last half metre.
+
+def closing_speed(error_m: float, gain: float, decel_mps2: float, reaction_s: float = 0.0) -> float:
+    """Speed that closes a distance error: ``gain * e`` near the goal, braking-limited far from it.
+
+    The braking branch (:func:`braking_speed` of ``|e|``) is the fastest approach from which a base
+    braking at ``decel_mps2`` after ``reaction_s`` still arrives at the follow distance without
+    overshoot; the linear branch settles the rest with time constant ``1 / gain``. A pure P law
+    with a gain low enough to be safe far away creeps over the last half metre.
     """
-    magnitude = min(gain * abs(error_m), math.sqrt(2.0 * decel_mps2 * abs(error_m)))
+    magnitude = min(gain * abs(error_m), braking_speed(abs(error_m), decel_mps2, reaction_s))
     return math.copysign(magnitude, error_m)
 
 
 class RadialSpeedEstimator:
     """Smoothed radial speed of the person (positive = walking away), from consecutive tracks."""
 
-    def __init__(self, tau_s: float, max_gap_s: float) -> None:
+    def __init__(self, tau_s: float, max_gap_s: float, fall_tau_s: float | None = None) -> None:
         self._tau_s = tau_s
+        self._fall_tau_s = tau_s if fall_tau_s is None else fall_tau_s
         self._max_gap_s = max_gap_s
         self._last: Observation | None = None
         self.speed = 0.0
@@ -136,8 +145,9 @@ class RadialSpeedEstimator:
         if abs(sample) > MAX_PERSON_SPEED_MPS:  # a depth jump (another surface), not walking
             self.speed = 0.0
             return
-        alpha = dt / (self._tau_s + dt)
-        self.speed += alpha * (sample - self.speed)
+        slowing = abs(sample) < abs(self.speed) or sample * self.speed < 0.0
+        tau = self._fall_tau_s if slowing else self._tau_s
+        self.speed += dt / (tau + dt) * (sample - self.speed)
 
 
 class FollowController:
@@ -146,7 +156,8 @@ class FollowController:
     def __init__(self, settings: ControllerSettings) -> None:
         self.settings = settings
         self._latest: Observation | None = None
-        self._radial = RadialSpeedEstimator(settings.feedforward_tau_s, settings.max_feedforward_gap_s)
+        self._radial = RadialSpeedEstimator(settings.feedforward_tau_s, settings.max_feedforward_gap_s,
+                                            settings.feedforward_fall_tau_s)
         self._linear = 0.0
         self._angular = 0.0
         self._last_step_s: float | None = None
@@ -182,14 +193,11 @@ class FollowController:
         if abs(bearing) <= s.heading_dead_band_rad:
             bearing = 0.0
         feedforward = s.feedforward_gain * self._radial.speed
-        linear = (feedforward + closing_speed(error, s.linear_gain, s.linear_decel_mps2)) \
+        linear = (feedforward + closing_speed(error, s.linear_gain, s.linear_decel_mps2, s.reaction_time_s)) \
             * max(0.0, math.cos(position.bearing))
         if error == 0.0 and abs(feedforward) < s.distance_dead_band_m:
             linear = 0.0
-        # v*tau (reaction) + v^2/(2a) (braking) <= gap, solved for v
-        a_tau = s.linear_decel_mps2 * s.reaction_time_s
-        gap = max(0.0, position.distance - s.min_distance_m)
-        stopping_cap = math.sqrt(a_tau * a_tau + 2.0 * s.linear_decel_mps2 * gap) - a_tau
+        stopping_cap = braking_speed(position.distance - s.min_distance_m, s.linear_decel_mps2, s.reaction_time_s)
         linear = min(linear, stopping_cap)
         raw_angular = s.angular_gain * bearing
         clipped_linear = _clip(linear, -s.max_reverse_mps, s.max_linear_mps)

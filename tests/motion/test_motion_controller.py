@@ -227,9 +227,9 @@ def test_stopping_person_is_approached_without_overshoot_beyond_the_dead_band() 
 
 
 def test_far_person_is_approached_faster_than_a_pure_p_law_and_still_without_overshoot() -> None:
-    """The square-root branch: from 1 m too far, on a base limited to 1 m/s^2, inside 0.1 m of the
-    follow distance in 1.6 s (a P law at the old gain of 1.2 /s: 2.85 s), never closer than the
-    dead band allows."""
+    """The braking branch: from 1 m too far, on a base limited to 1 m/s^2, inside 0.1 m of the
+    follow distance in 1.9 s (a P law at the old gain of 1.2 /s: 2.85 s; without the reaction-time
+    margin in the braking branch: 1.6 s), never closer than the dead band allows."""
     def approach(settings: ControllerSettings) -> list[float]:
         ctrl = FollowController(settings)
         robot, base_v, t, gaps = 0.0, 0.0, 0.0, []
@@ -246,6 +246,34 @@ def test_far_person_is_approached_faster_than_a_pure_p_law_and_still_without_ove
         return DT * next(i for i, g in enumerate(gaps) if g - S.follow_distance_m < 0.1)
 
     gaps = approach(S)
-    assert settle_time(gaps) < 1.8
-    assert settle_time(approach(S.model_copy(update={"linear_gain": 1.2}))) > 1.5 * settle_time(gaps)
+    assert settle_time(gaps) < 2.0
+    assert settle_time(approach(S.model_copy(update={"linear_gain": 1.2}))) > 1.4 * settle_time(gaps)
     assert min(gaps) >= S.follow_distance_m - S.distance_dead_band_m - 0.02
+
+
+def closest_after_a_dead_stop(settings: ControllerSettings, speed: float = 1.3) -> float:
+    """1-D closed loop on a base limited to 1 m/s^2: the person walks away at ``speed`` (as fast as
+    the robot may drive, so it trails at full speed) for 8 s, then stops dead; the closest the
+    robot comes."""
+    ctrl = FollowController(settings)
+    robot, base_v, person, t, closest = 0.0, 0.0, settings.follow_distance_m, 0.0, math.inf
+    while t < 16.0:
+        t += DT
+        person += (speed if t < 8.0 else 0.0) * DT
+        ctrl.observe(obs(t, person - robot))
+        target = ctrl.step(t).linear
+        base_v += max(-settings.linear_decel_mps2 * DT, min(settings.linear_accel_mps2 * DT, target - base_v))
+        robot += base_v * DT
+        if t > 8.0:
+            closest = min(closest, person - robot)
+    return closest
+
+
+def test_a_person_stopping_dead_is_believed_quickly() -> None:
+    """The radial speed estimate falls with its own short time constant: with the rising one, the
+    stale feed-forward drives the robot on well past the follow distance."""
+    quick = closest_after_a_dead_stop(S)
+    slow = closest_after_a_dead_stop(S.model_copy(update={"feedforward_fall_tau_s": S.feedforward_tau_s}))
+    assert quick >= S.follow_distance_m - 0.2
+    assert slow < quick - 0.1
+    assert slow >= S.min_distance_m  # the stopping-distance cap holds either way
