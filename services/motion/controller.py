@@ -7,11 +7,13 @@ Control law (see docs/following.md):
 
 * distance error ``e = d - follow_distance`` and heading error ``b = atan2(y, x)``;
 * ``v = feedforward + closing(e)`` (``e`` measured from the edge of the distance dead band), with
-  ``closing(e) = min(k_lin |e|, sqrt(2 decel |e|))`` signed as ``e``: the fastest approach that can
-  still brake to the follow distance, linear close to it; the
+  ``closing(e) = min(k_lin |e|, brake(|e|))`` signed as ``e``, ``brake`` the fastest speed from
+  which the base, braking at ``decel`` after ``reaction``, still stops within ``|e|``: the
+  fastest approach that can still brake to the follow distance, linear close to it; the
   feedforward is the person's smoothed radial speed (range rate from consecutive tracks plus the
-  robot's own speed along the bearing), which removes the lag error of a pure P law when the
-  person walks steadily; ``v`` is scaled by ``max(0, cos b)`` so the robot turns before it drives;
+  robot's own speed along the bearing; quick to fall, slow to rise), which removes the lag error
+  of a pure P law when the person walks steadily; ``v`` is scaled by ``max(0, cos b)`` so the
+  robot turns before it drives;
 * ``w = k_ang * b`` (zeroed inside the heading dead band);
 * a stopping-distance cap ``v*reaction + v^2 / (2*decel) <= d - min_distance``: if the person stops
   dead, a base braking at ``decel`` after ``reaction`` s still halts ``min_distance`` short of them;
