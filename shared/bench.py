@@ -4,12 +4,15 @@
 
 Publishes 640×480 RGB + uint16 depth ``RGBDFrame``s at ``--rate`` Hz to a receiver process (a
 latest-only subscriber, as the tracker uses) and prints the median and p99 latency, raw and
-compressed. Both processes read CLOCK_MONOTONIC, which Linux shares across processes, so the
-sender's clock travels in ``stamp_ns`` and the receiver subtracts it after decoding.
+compressed: from the call of ``Publisher.put`` (encode, copy into shared memory, Zenoh put) to
+the end of ``decode`` on the receiver. Both processes read CLOCK_MONOTONIC, which Linux shares
+across processes, so the receiver's times and the sender's are compared directly. The column
+*from stamp* starts earlier, at ``stamp_ns``, and also counts building the message
+(``model_copy``), which a camera does between capture and publishing.
 
 The second table splits each frame's latency: *put* is ``Publisher.put`` (encode, copy into
-shared memory, Zenoh put) on the sender; *arrive* runs from the stamp to the payload reaching the
-subscription (Zenoh transport and ``ZBytes.to_bytes``); *wake* is the handoff from Zenoh's
+shared memory, Zenoh put) on the sender; *arrive* runs from the start of ``put`` to the payload
+reaching the subscription (``put``, Zenoh transport and ``ZBytes.to_bytes``); *wake* is the handoff from Zenoh's
 callback thread to the reading thread; *decode* is ``shared.codec.decode``. *encode* alone (part
 of *put*) is timed in a separate pass of ``ENCODE_PASS_FRAMES`` frames at the same rate.
 ``--shm-pool-mb 0`` leaves large payloads to Zenoh's implicit shared memory, for comparison.
@@ -73,8 +76,9 @@ class _TimedLatest(Latest[RGBDFrame]):
 
 
 def receive(endpoint: str, count: int) -> None:
-    """Receiver process: one JSON list of [seq, total, arrive, wake, decode] (ms) per frame."""
-    rows: list[list[float]] = []
+    """Receiver process: one JSON list per frame of [seq, arrived, decode started, decode ended]
+    (CLOCK_MONOTONIC ns)."""
+    rows: list[list[int]] = []
     with ZenohBus(BusSettings(connect=(endpoint,))) as bus:
         topic = bus.keys.frames
         decoder = _TimedDecoder(Decoder(topic.schema, bus.rejects, bus.max_message_bytes))
@@ -85,10 +89,7 @@ def receive(endpoint: str, count: int) -> None:
                 frame = frames.get(timeout=5.0)
                 if frame is None:
                     break
-                stamp, ms = frame.stamp_ns, 1e-6
-                rows.append([frame.seq, (time.monotonic_ns() - stamp) * ms, (frames.arrived_ns - stamp) * ms,
-                             (decoder.started_ns - frames.arrived_ns) * ms,
-                             (decoder.ended_ns - decoder.started_ns) * ms])
+                rows.append([frame.seq, frames.arrived_ns, decoder.started_ns, decoder.ended_ns])
     print(json.dumps(rows), flush=True)
 
 
@@ -108,7 +109,7 @@ def _encode_times(pool: list[RGBDFrame], frames: int, rate: float, compress: boo
 def run(frames: int, rate: float, compress: bool, shm_pool_bytes: int) -> dict[str, object]:
     endpoint = f"tcp/127.0.0.1:{free_tcp_port()}"
     pool = [synthetic_frame(i) for i in range(8)]
-    put_ms = np.zeros(frames)
+    stamp_ns, put_start_ns, put_end_ns = (np.zeros(frames, np.int64) for _ in range(3))
     with ZenohBus(BusSettings(listen=(endpoint,)), shm_pool_bytes=shm_pool_bytes) as bus, \
             bus.publisher(bus.keys.frames, compress=compress) as publisher:
         receiver = subprocess.Popen([sys.executable, "-m", "shared.bench", "--receive", endpoint,
@@ -121,18 +122,23 @@ def run(frames: int, rate: float, compress: bool, shm_pool_bytes: int) -> dict[s
         start = time.monotonic()
         for seq in range(frames):
             time.sleep(max(0.0, start + seq * period - time.monotonic()))
-            stamp = time.monotonic_ns()
-            frame = pool[seq % len(pool)].model_copy(update={"seq": seq, "stamp_ns": stamp})
+            stamp_ns[seq] = time.monotonic_ns()
+            frame = pool[seq % len(pool)].model_copy(update={"seq": seq, "stamp_ns": int(stamp_ns[seq])})
+            put_start_ns[seq] = time.monotonic_ns()
             publisher.put(frame)
-            put_ms[seq] = (time.monotonic_ns() - stamp) / 1e6
+            put_end_ns[seq] = time.monotonic_ns()
         output, _ = receiver.communicate(timeout=30)
     encode_ms = _encode_times(pool, min(frames, ENCODE_PASS_FRAMES), rate, compress)
-    rows = np.array(json.loads(output.strip().splitlines()[-1])).reshape(-1, 5)
-    seqs, latencies = rows[:, 0].astype(int), rows[:, 1]
-    stages = {"encode": encode_ms, "put": put_ms[seqs], "arrive": rows[:, 2], "wake": rows[:, 3],
-              "decode": rows[:, 4]}
+    rows = np.array(json.loads(output.strip().splitlines()[-1]), dtype=np.int64).reshape(-1, 4)
+    seqs, arrived, decode_start, decoded = rows.T
+    put_start = put_start_ns[seqs]
+    latencies = (decoded - put_start) / 1e6
+    from_stamp = (decoded - stamp_ns[seqs]) / 1e6
+    stages = {"encode": encode_ms, "put": (put_end_ns[seqs] - put_start) / 1e6, "arrive": (arrived - put_start) / 1e6,
+              "wake": (decode_start - arrived) / 1e6, "decode": (decoded - decode_start) / 1e6}
     return {"received": len(latencies), "median_ms": float(np.median(latencies)),
             "p99_ms": float(np.percentile(latencies, 99)), "max_ms": float(latencies.max()),
+            "from_stamp_ms": (float(np.median(from_stamp)), float(np.percentile(from_stamp, 99))),
             "bytes": len(encode(pool[0], compress=compress)),
             "stages": {name: (float(np.median(v)), float(np.percentile(v, 99))) for name, v in stages.items()},
             "worst": [int(s) for s in seqs[np.argsort(latencies)[-3:][::-1]]]}
@@ -151,13 +157,15 @@ def main(argv: list[str] | None = None) -> int:
         receive(args.receive, args.frames)
         return 0
     results = {}
-    print("| transport | frames received | bytes/frame | median ms | p99 ms | max ms | slowest frames |")
-    print("|---|---|---|---|---|---|---|")
+    print("| transport | frames received | bytes/frame | median ms | p99 ms | max ms | from stamp median / p99 ms "
+          "| slowest frames |")
+    print("|---|---|---|---|---|---|---|---|")
     for compress in (False, True):
         r = results[compress] = run(args.frames, args.rate, compress, args.shm_pool_mb << 20)
         name = "compressed (JPEG + zstd)" if compress else "raw"
         print(f"| {name} | {r['received']}/{args.frames} | {r['bytes']:,} | {r['median_ms']:.2f} "
-              f"| {r['p99_ms']:.2f} | {r['max_ms']:.2f} | {', '.join(map(str, r['worst']))} |", flush=True)
+              f"| {r['p99_ms']:.2f} | {r['max_ms']:.2f} | {r['from_stamp_ms'][0]:.2f} / {r['from_stamp_ms'][1]:.2f} "
+              f"| {', '.join(map(str, r['worst']))} |", flush=True)
     print("\n| transport | " + " | ".join(f"{s} median/p99 ms" for s in STAGES) + " |")
     print("|---|" + "---|" * len(STAGES))
     for compress, r in results.items():
