@@ -53,7 +53,7 @@ class ControllerSettings(BaseModel):
     feedforward_gain: float = Field(default=1.0, ge=0.0, le=1.5, description="share of the person's radial speed fed forward (0 = pure P)")
     feedforward_tau_s: float = Field(default=0.4, gt=0.0, description="smoothing time constant of the radial speed estimate while the person speeds up, s")
     feedforward_fall_tau_s: float = Field(default=0.1, gt=0.0, description="smoothing time constant while the person slows down (a person can stop within a step; a slow estimate drives the robot on into them), s")
-    max_linear_mps: float = Field(default=1.3, gt=0.0, description="forward speed limit, m/s")
+    max_linear_mps: float = Field(default=1.2, gt=0.0, description="forward speed limit (the simulated base's; set a real base's own), m/s")
     max_reverse_mps: float = Field(default=0.25, ge=0.0, description="backward speed limit when the person comes too close (0: never reverse), m/s")
     max_angular_rps: float = Field(default=1.5, gt=0.0, description="turn rate limit, rad/s")
     linear_accel_mps2: float = Field(default=1.0, gt=0.0, description="speeding-up limit while following, m/s^2")

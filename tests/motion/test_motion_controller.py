@@ -251,7 +251,7 @@ def test_far_person_is_approached_faster_than_a_pure_p_law_and_still_without_ove
     assert min(gaps) >= S.follow_distance_m - S.distance_dead_band_m - 0.02
 
 
-def closest_after_a_dead_stop(settings: ControllerSettings, speed: float = 1.3) -> float:
+def closest_after_a_dead_stop(settings: ControllerSettings, speed: float = 1.2) -> float:
     """1-D closed loop on a base limited to 1 m/s^2: the person walks away at ``speed`` (as fast as
     the robot may drive, so it trails at full speed) for 8 s, then stops dead; the closest the
     robot comes."""
