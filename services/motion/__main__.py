@@ -36,6 +36,9 @@ def build_parser() -> argparse.ArgumentParser:
                        help="share of the person's radial speed fed forward, 0 = pure P (default %(default)s)")
     group.add_argument("--feedforward-fall-tau", type=float, default=c.feedforward_fall_tau_s,
                        help="radial speed smoothing while the person slows down, s (default %(default)s)")
+    group.add_argument("--turn-feedforward-gain", type=float, default=c.turn_feedforward_gain,
+                       help="share of the person's bearing rate fed forward to the turn rate near the image "
+                            "edge, 0 = pure P (default %(default)s)")
     group.add_argument("--rate", type=float, default=MotionSettings().rate_hz,
                        help="minimum command rate, Hz (default %(default)s)")
     return parser
@@ -49,7 +52,7 @@ def settings_from_args(args: argparse.Namespace) -> MotionSettings:
         linear_accel_mps2=args.linear_accel, brake_decel_mps2=args.brake_decel,
         linear_decel_mps2=args.linear_decel, min_distance_m=args.min_distance, reaction_time_s=args.reaction_time,
         stale_after_s=args.stale_after, feedforward_gain=args.feedforward_gain,
-        feedforward_fall_tau_s=args.feedforward_fall_tau,
+        feedforward_fall_tau_s=args.feedforward_fall_tau, turn_feedforward_gain=args.turn_feedforward_gain,
     )
     return MotionSettings(intrinsics=intrinsics, mount=mount, controller=controller,
                           rate_hz=args.rate)

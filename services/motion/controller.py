@@ -14,7 +14,8 @@ Control law (see docs/following.md):
   robot's own speed along the bearing; quick to fall, slow to rise), which removes the lag error
   of a pure P law when the person walks steadily; ``v`` is scaled by ``max(0, cos b)`` so the
   robot turns before it drives;
-* ``w = k_ang * b`` (zeroed inside the heading dead band);
+* ``w = k_ang * b + turn_feedforward`` (the P term zeroed inside the heading dead band): the
+  person's bearing rate, fed forward while it carries her towards the image edge;
 * a stopping-distance cap ``v*reaction + v^2 / (2*decel) <= d - min_distance``: if the person stops
   dead, a base braking at ``decel`` after ``reaction`` s still halts ``min_distance`` short of them;
 * speed limits, then acceleration limits (``accel`` when speeding up, ``decel`` when slowing
@@ -30,14 +31,11 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import BaseModel, ConfigDict, Field, model_validator
 
+from services.motion.estimators import BearingRateEstimator, RadialSpeedEstimator
 from services.motion.geometry import PlanarPoint
 from shared.schemas import PersonLost, StopReason
-
-
-MAX_PERSON_SPEED_MPS = 3.0
-"""Radial speed samples beyond this are depth jumps, not a person walking."""
 
 
 class ControllerSettings(BaseModel):
@@ -55,7 +53,10 @@ class ControllerSettings(BaseModel):
     feedforward_fall_tau_s: float = Field(default=0.1, gt=0.0, description="smoothing time constant while the person slows down (a person can stop within a step; a slow estimate drives the robot on into them), s")
     max_linear_mps: float = Field(default=1.2, gt=0.0, description="forward speed limit (the simulated base's; set a real base's own), m/s")
     max_reverse_mps: float = Field(default=0.25, ge=0.0, description="backward speed limit when the person comes too close (0: never reverse), m/s")
-    max_angular_rps: float = Field(default=1.5, gt=0.0, description="turn rate limit, rad/s")
+    max_angular_rps: float = Field(default=2.0, gt=0.0, description="turn rate limit (the simulated base's), rad/s")
+    turn_feedforward_gain: float = Field(default=1.0, ge=0.0, le=1.5, description="share of the person's bearing rate fed forward to the turn rate while she heads out of the image (0 = pure P)")
+    turn_feedforward_tau_s: float = Field(default=0.15, gt=0.0, description="smoothing time constant of the bearing rate estimate, s")
+    turn_feedforward_edge_rad: tuple[float, float] = Field(default=(0.1, 0.3), description="|bearing| at which the turn feed-forward starts and reaches its full gain (centred: the P law alone), rad")
     linear_accel_mps2: float = Field(default=1.0, gt=0.0, description="speeding-up limit while following, m/s^2")
     linear_decel_mps2: float = Field(default=1.0, gt=0.0, description="slowing-down limit while following, and the braking the base is assumed to manage, m/s^2")
     reaction_time_s: float = Field(default=0.15, ge=0.0, description="delay from a person stopping to the base braking: frame-to-command p99 (~60 ms measured) + a frame to see it + a base tick; add the camera's own latency on a real robot, s")
@@ -66,6 +67,13 @@ class ControllerSettings(BaseModel):
     stale_after_s: float = Field(default=0.3, gt=0.0, description="newest track older than this (host receive time) -> stop, s")
     max_step_s: float = Field(default=0.1, gt=0.0, description="longest dt used for one acceleration step, s")
     max_feedforward_gap_s: float = Field(default=0.5, gt=0.0, description="tracks further apart (capture time) restart the speed estimate, s")
+
+    @model_validator(mode="after")
+    def _edges_in_order(self) -> ControllerSettings:
+        start, full = self.turn_feedforward_edge_rad
+        if not 0.0 <= start < full:
+            raise ValueError(f"turn_feedforward_edge_rad must be 0 <= start < full, got {self.turn_feedforward_edge_rad}")
+        return self
 
 
 @dataclass(frozen=True)
@@ -119,39 +127,6 @@ def closing_speed(error_m: float, gain: float, decel_mps2: float, reaction_s: fl
     return math.copysign(magnitude, error_m)
 
 
-class RadialSpeedEstimator:
-    """Smoothed radial speed of the person (positive = walking away), from consecutive tracks."""
-
-    def __init__(self, tau_s: float, max_gap_s: float, fall_tau_s: float | None = None) -> None:
-        self._tau_s = tau_s
-        self._fall_tau_s = tau_s if fall_tau_s is None else fall_tau_s
-        self._max_gap_s = max_gap_s
-        self._last: Observation | None = None
-        self.speed = 0.0
-
-    def reset(self) -> None:
-        self._last = None
-        self.speed = 0.0
-
-    def update(self, obs: Observation, robot_linear: float) -> None:
-        last, self._last = self._last, obs
-        if obs.position is None or last is None or last.position is None or last.track_id != obs.track_id:
-            self.speed = 0.0
-            return
-        dt = (obs.stamp_ns - last.stamp_ns) * 1e-9
-        if dt <= 0.0 or dt > self._max_gap_s:
-            self.speed = 0.0 if dt > self._max_gap_s else self.speed
-            return
-        range_rate = (obs.position.distance - last.position.distance) / dt
-        sample = range_rate + robot_linear * math.cos(obs.position.bearing)
-        if abs(sample) > MAX_PERSON_SPEED_MPS:  # a depth jump (another surface), not walking
-            self.speed = 0.0
-            return
-        slowing = abs(sample) < abs(self.speed) or sample * self.speed < 0.0
-        tau = self._fall_tau_s if slowing else self._tau_s
-        self.speed += dt / (tau + dt) * (sample - self.speed)
-
-
 class FollowController:
     """Stateful follow controller; call :meth:`observe` per track and :meth:`step` per command."""
 
@@ -160,6 +135,7 @@ class FollowController:
         self._latest: Observation | None = None
         self._radial = RadialSpeedEstimator(settings.feedforward_tau_s, settings.max_feedforward_gap_s,
                                             settings.feedforward_fall_tau_s)
+        self._bearing_rate = BearingRateEstimator(settings.turn_feedforward_tau_s, settings.max_feedforward_gap_s)
         self._linear = 0.0
         self._angular = 0.0
         self._last_step_s: float | None = None
@@ -177,8 +153,10 @@ class FollowController:
         self._latest = obs
         if obs.pl == 0 and obs.position is not None:
             self._radial.update(obs, self._linear)
+            self._bearing_rate.update(obs, self._angular)
         else:
             self._radial.reset()
+            self._bearing_rate.reset()
 
     def stale_at(self) -> float | None:
         """Host time at which the newest observation goes stale (None without one)."""
@@ -201,11 +179,27 @@ class FollowController:
             linear = 0.0
         stopping_cap = braking_speed(position.distance - s.min_distance_m, s.linear_decel_mps2, s.reaction_time_s)
         linear = min(linear, stopping_cap)
-        raw_angular = s.angular_gain * bearing
+        raw_angular = s.angular_gain * bearing + self.turn_feedforward(position.bearing)
         clipped_linear = _clip(linear, -s.max_reverse_mps, s.max_linear_mps)
         angular = _clip(raw_angular, -s.max_angular_rps, s.max_angular_rps)
         saturated = clipped_linear != linear or angular != raw_angular
         return clipped_linear, angular, saturated
+
+    def turn_feedforward(self, bearing: float) -> float:
+        """The person's bearing rate, fed forward while it carries her out of the image.
+
+        Zero while she is near the image centre (``|bearing|`` below the first edge) or heading
+        back towards it, full beyond the second edge: a person crossing the view close by
+        (1.7 m/s at 0.9 m is ~1.9 rad/s) outruns the P law, but one walking round a corner near
+        the centre must not swing the robot on after her (docs/closed_loop.md, finding 10).
+        """
+        s = self.settings
+        rate = self._bearing_rate.rate
+        if rate * bearing <= 0.0:
+            return 0.0
+        start, full = s.turn_feedforward_edge_rad
+        share = _clip((abs(bearing) - start) / (full - start), 0.0, 1.0)
+        return s.turn_feedforward_gain * share * rate
 
     def step(self, now_s: float) -> ControlOutput:
         """The command for time ``now_s`` (host monotonic seconds)."""
@@ -216,6 +210,7 @@ class FollowController:
         stamp = 0 if obs is None else obs.stamp_ns
         if obs is None or now_s - obs.received_s > s.stale_after_s:
             self._radial.reset()
+            self._bearing_rate.reset()
             return self._stop(dt, "stopped-stale", stamp)
         if obs.pl != 0 or obs.position is None:
             return self._stop(dt, "stopped-lost", stamp)
