@@ -46,7 +46,7 @@ class ControllerSettings(BaseModel):
     follow_distance_m: float = Field(default=1.2, gt=0.3, description="distance kept to the person, m")
     distance_dead_band_m: float = Field(default=0.05, ge=0.0, description="|distance error| ignored below this, m")
     heading_dead_band_rad: float = Field(default=0.04, ge=0.0, description="|bearing| ignored below this, rad")
-    linear_gain: float = Field(default=2.5, gt=0.0, description="m/s of forward speed per m of distance error near the follow distance (farther, the braking-limited square-root law takes over)")
+    linear_gain: float = Field(default=2.5, gt=0.0, description="m/s of forward speed per m of distance error near the follow distance (farther, the braking-limited branch takes over)")
     angular_gain: float = Field(default=2.0, gt=0.0, description="rad/s of turn rate per rad of bearing")
     feedforward_gain: float = Field(default=1.0, ge=0.0, le=1.5, description="share of the person's radial speed fed forward (0 = pure P)")
     feedforward_tau_s: float = Field(default=0.4, gt=0.0, description="smoothing time constant of the radial speed estimate while the person speeds up, s")
