@@ -33,7 +33,7 @@ from dataclasses import dataclass
 
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
-from services.motion.estimators import BearingRateEstimator, RadialSpeedEstimator
+from services.motion.estimators import PersonMotion
 from services.motion.geometry import PlanarPoint
 from shared.schemas import PersonLost, StopReason
 
@@ -115,7 +115,7 @@ def braking_speed(gap_m: float, decel_mps2: float, reaction_s: float) -> float:
     return math.sqrt(a_tau * a_tau + 2.0 * decel_mps2 * max(0.0, gap_m)) - a_tau
 
 
-def closing_speed(error_m: float, gain: float, decel_mps2: float, reaction_s: float = 0.0) -> float:
+def closing_speed(error_m: float, gain: float, decel_mps2: float, reaction_s: float) -> float:
     """Speed that closes a distance error: ``gain * e`` near the goal, braking-limited far from it.
 
     The braking branch (:func:`braking_speed` of ``|e|``) is the fastest approach from which a base
@@ -133,9 +133,8 @@ class FollowController:
     def __init__(self, settings: ControllerSettings) -> None:
         self.settings = settings
         self._latest: Observation | None = None
-        self._radial = RadialSpeedEstimator(settings.feedforward_tau_s, settings.max_feedforward_gap_s,
-                                            settings.feedforward_fall_tau_s)
-        self._bearing_rate = BearingRateEstimator(settings.turn_feedforward_tau_s, settings.max_feedforward_gap_s)
+        self._person = PersonMotion(settings.max_feedforward_gap_s, settings.feedforward_tau_s,
+                                    settings.feedforward_fall_tau_s, settings.turn_feedforward_tau_s)
         self._linear = 0.0
         self._angular = 0.0
         self._last_step_s: float | None = None
@@ -152,11 +151,9 @@ class FollowController:
         """
         self._latest = obs
         if obs.pl == 0 and obs.position is not None:
-            self._radial.update(obs, self._linear)
-            self._bearing_rate.update(obs, self._angular)
+            self._person.update(obs, self._linear, self._angular)
         else:
-            self._radial.reset()
-            self._bearing_rate.reset()
+            self._person.reset()
 
     def stale_at(self) -> float | None:
         """Host time at which the newest observation goes stale (None without one)."""
@@ -172,7 +169,7 @@ class FollowController:
         bearing = position.bearing
         if abs(bearing) <= s.heading_dead_band_rad:
             bearing = 0.0
-        feedforward = s.feedforward_gain * self._radial.speed
+        feedforward = s.feedforward_gain * self._person.radial_speed
         linear = (feedforward + closing_speed(error, s.linear_gain, s.linear_decel_mps2, s.reaction_time_s)) \
             * max(0.0, math.cos(position.bearing))
         if error == 0.0 and abs(feedforward) < s.distance_dead_band_m:
@@ -194,7 +191,7 @@ class FollowController:
         the centre must not swing the robot on after her (docs/closed_loop.md, finding 10).
         """
         s = self.settings
-        rate = self._bearing_rate.rate
+        rate = self._person.bearing_rate
         if rate * bearing <= 0.0:
             return 0.0
         start, full = s.turn_feedforward_edge_rad
@@ -209,8 +206,7 @@ class FollowController:
         obs = self._latest
         stamp = 0 if obs is None else obs.stamp_ns
         if obs is None or now_s - obs.received_s > s.stale_after_s:
-            self._radial.reset()
-            self._bearing_rate.reset()
+            self._person.reset()
             return self._stop(dt, "stopped-stale", stamp)
         if obs.pl != 0 or obs.position is None:
             return self._stop(dt, "stopped-lost", stamp)

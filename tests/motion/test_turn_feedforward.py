@@ -8,12 +8,17 @@ import pytest
 from pydantic import ValidationError
 
 from services.motion.controller import ControllerSettings, FollowController, Observation
-from services.motion.estimators import BearingRateEstimator
+from services.motion.estimators import PersonMotion
 from services.motion.geometry import PlanarPoint
 
 DT = 1.0 / 30.0
 HALF_FOV_RAD = math.atan(320.0 / 575.0)  # the simulated camera's half field of view, 29 degrees
 S = ControllerSettings()
+
+
+def bearing_estimator(tau_s: float) -> PersonMotion:
+    return PersonMotion(max_gap_s=0.5, radial_tau_s=S.feedforward_tau_s,
+                        radial_fall_tau_s=S.feedforward_fall_tau_s, bearing_tau_s=tau_s)
 
 
 def obs_at(t: float, point: PlanarPoint, track_id: int = 1) -> Observation:
@@ -23,35 +28,35 @@ def obs_at(t: float, point: PlanarPoint, track_id: int = 1) -> Observation:
 def test_bearing_rate_of_a_crossing_person_is_her_angular_speed() -> None:
     """Seen from a standing robot, a person crossing at 1 m/s, 1 m ahead, turns at 1 rad/s as
     she passes straight ahead."""
-    estimator = BearingRateEstimator(tau_s=0.05, max_gap_s=0.5)
+    estimator = bearing_estimator(0.05)
     for k in range(46):  # t from -1 s to +0.5 s
         t = -1.0 + k * DT
-        estimator.update(obs_at(t, PlanarPoint(1.0, 1.0 * t)), robot_angular=0.0)
+        estimator.update(obs_at(t, PlanarPoint(1.0, 1.0 * t)), robot_linear=0.0, robot_angular=0.0)
         if abs(t) < 1e-9:
-            at_crossing = estimator.rate
+            at_crossing = estimator.bearing_rate
     assert at_crossing == pytest.approx(1.0, abs=0.05)
 
 
 def test_a_turning_robot_does_not_see_a_standing_person_turn() -> None:
     """The estimate is in a frame that does not turn with the robot."""
-    estimator = BearingRateEstimator(tau_s=0.15, max_gap_s=0.5)
+    estimator = bearing_estimator(0.15)
     yaw = 0.0
     for k in range(30):
         yaw += 1.2 * DT
         here = PlanarPoint(2.0 * math.cos(-yaw), 2.0 * math.sin(-yaw))  # fixed in the world
-        estimator.update(obs_at(k * DT, here), robot_angular=1.2)
-    assert abs(estimator.rate) < 1e-6
+        estimator.update(obs_at(k * DT, here), robot_linear=0.0, robot_angular=1.2)
+    assert abs(estimator.bearing_rate) < 1e-6
 
 
 def test_bearing_rate_restarts_on_a_new_track_and_ignores_jumps() -> None:
-    estimator = BearingRateEstimator(tau_s=0.05, max_gap_s=0.5)
+    estimator = bearing_estimator(0.05)
     for k in range(10):
-        estimator.update(obs_at(k * DT, PlanarPoint(1.0, 0.05 * k)), 0.0)
-    assert estimator.rate > 1.0
-    estimator.update(obs_at(10 * DT, PlanarPoint(1.0, 0.5), track_id=2), 0.0)
-    assert estimator.rate == 0.0
-    estimator.update(obs_at(11 * DT, PlanarPoint(1.0, -0.5), track_id=2), 0.0)  # 0.93 rad in 33 ms
-    assert estimator.rate == 0.0
+        estimator.update(obs_at(k * DT, PlanarPoint(1.0, 0.05 * k)), 0.0, 0.0)
+    assert estimator.bearing_rate > 1.0
+    estimator.update(obs_at(10 * DT, PlanarPoint(1.0, 0.5), track_id=2), 0.0, 0.0)
+    assert estimator.bearing_rate == 0.0
+    estimator.update(obs_at(11 * DT, PlanarPoint(1.0, -0.5), track_id=2), 0.0, 0.0)  # 0.93 rad in 33 ms
+    assert estimator.bearing_rate == 0.0
 
 
 def with_rate(rate: float) -> FollowController:
