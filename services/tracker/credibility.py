@@ -215,6 +215,10 @@ class Credibility:
         self._ref_depth_m, self._ref_stamp_s = depth_m, stamp_s
         self._agreed_stamp_s = stamp_s
         self._jumped_since_ref = False
+        self._forget_jump()
+
+    def _forget_jump(self) -> None:
+        """Drop the jumped depth being confirmed (the run of agreeing high frames broke)."""
         self._jump_candidate_m, self._jump_confirmations = None, 0
 
     def _confirm_jump(self, depth_m: float, high: bool) -> bool:
@@ -225,7 +229,7 @@ class Credibility:
         above PSR_Aver*w_max for a frame before it collapses (closed loop, short_disappearance).
         """
         if not high:
-            self._jump_candidate_m, self._jump_confirmations = None, 0
+            self._forget_jump()
             return False
         if self._jump_candidate_m is None or abs(depth_m - self._jump_candidate_m) > self.settings.depth_jump_m:
             self._jump_candidate_m, self._jump_confirmations = depth_m, 0
@@ -268,7 +272,7 @@ class Credibility:
                     # the box changed surface: a PSR collapse soon after is an occluder's doing
                     self._adopted_jump_s = stamp_s
             else:
-                self._jump_candidate_m, self._jump_confirmations = None, 0
+                self._forget_jump()
         else:
             agrees = self._depth_agrees(depth_m, stamp_s)
             may_recover = self.pl == 1 or s.recover_from_lost_on_psr
