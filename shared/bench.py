@@ -16,6 +16,11 @@ reaching the subscription (``put``, Zenoh transport and ``ZBytes.to_bytes``); *w
 callback thread to the reading thread; *decode* is ``shared.codec.decode``. *encode* alone (part
 of *put*) is timed in a separate pass of ``ENCODE_PASS_FRAMES`` frames at the same rate.
 ``--shm-pool-mb 0`` leaves large payloads to Zenoh's implicit shared memory, for comparison.
+
+The third table shows what waking from idle costs on this machine: ``encode`` and ``decode`` of
+one frame timed back to back (warm caches) and after sleeping one frame period, as every frame of
+a 30 Hz stream does. ``--busy-wait`` makes the sender spin until each frame is due instead of
+sleeping, so its caches stay warm: the difference in *put* is the sender's share of that cost.
 """
 
 from __future__ import annotations
@@ -29,7 +34,7 @@ import time
 import numpy as np
 
 from shared.bus import SHM_POOL_BYTES, ZenohBus
-from shared.codec import encode
+from shared.codec import decode, encode
 from shared.delivery import Decoder, Latest
 from shared.runtime import GIL_SWITCH_INTERVAL_S
 from shared.schemas import CameraIntrinsics, RGBDFrame
@@ -106,7 +111,34 @@ def _encode_times(pool: list[RGBDFrame], frames: int, rate: float, compress: boo
     return times
 
 
-def run(frames: int, rate: float, compress: bool, shm_pool_bytes: int) -> dict[str, object]:
+def wake_cost(rate: float, repeats: int = 60) -> dict[str, tuple[float, float]]:
+    """Median ms of ``encode`` and ``decode`` of one raw frame: (back to back, after a 1/rate sleep)."""
+    frame = synthetic_frame(0)
+    payload = encode(frame)
+    steps = {"encode": lambda: encode(frame), "decode": lambda: decode(payload, RGBDFrame)}
+    result = {}
+    for name, step in steps.items():
+        warm, cold = np.zeros(repeats), np.zeros(repeats)
+        for i in range(repeats):
+            time.sleep(1.0 / rate)
+            for times in (cold, warm):  # the first call after the sleep is the cold one
+                before = time.perf_counter()
+                step()
+                times[i] = (time.perf_counter() - before) * 1e3
+        result[name] = (float(np.median(warm)), float(np.median(cold)))
+    return result
+
+
+def _wait_until(due: float, busy: bool) -> None:
+    if busy:
+        while time.monotonic() < due:
+            pass
+    else:
+        time.sleep(max(0.0, due - time.monotonic()))
+
+
+def run(frames: int, rate: float, compress: bool, shm_pool_bytes: int,
+        busy_wait: bool = False) -> dict[str, object]:
     endpoint = f"tcp/127.0.0.1:{free_tcp_port()}"
     pool = [synthetic_frame(i) for i in range(8)]
     stamp_ns, put_start_ns, put_end_ns = (np.zeros(frames, np.int64) for _ in range(3))
@@ -121,7 +153,7 @@ def run(frames: int, rate: float, compress: bool, shm_pool_bytes: int) -> dict[s
         period = 1.0 / rate
         start = time.monotonic()
         for seq in range(frames):
-            time.sleep(max(0.0, start + seq * period - time.monotonic()))
+            _wait_until(start + seq * period, busy_wait)
             stamp_ns[seq] = time.monotonic_ns()
             frame = pool[seq % len(pool)].model_copy(update={"seq": seq, "stamp_ns": int(stamp_ns[seq])})
             put_start_ns[seq] = time.monotonic_ns()
@@ -150,6 +182,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--rate", type=float, default=30.0)
     parser.add_argument("--shm-pool-mb", type=int, default=SHM_POOL_BYTES >> 20,
                         help="shared memory for large payloads on the sender; 0 = Zenoh's implicit SHM only")
+    parser.add_argument("--busy-wait", action="store_true",
+                        help="the sender spins until each frame is due instead of sleeping (warm caches)")
     parser.add_argument("--receive", metavar="ENDPOINT", help=argparse.SUPPRESS)
     args = parser.parse_args(argv)
     sys.setswitchinterval(GIL_SWITCH_INTERVAL_S)  # as every service does (shared.runtime)
@@ -161,7 +195,7 @@ def main(argv: list[str] | None = None) -> int:
           "| slowest frames |")
     print("|---|---|---|---|---|---|---|---|")
     for compress in (False, True):
-        r = results[compress] = run(args.frames, args.rate, compress, args.shm_pool_mb << 20)
+        r = results[compress] = run(args.frames, args.rate, compress, args.shm_pool_mb << 20, args.busy_wait)
         name = "compressed (JPEG + zstd)" if compress else "raw"
         print(f"| {name} | {r['received']}/{args.frames} | {r['bytes']:,} | {r['median_ms']:.2f} "
               f"| {r['p99_ms']:.2f} | {r['max_ms']:.2f} | {r['from_stamp_ms'][0]:.2f} / {r['from_stamp_ms'][1]:.2f} "
@@ -171,6 +205,10 @@ def main(argv: list[str] | None = None) -> int:
     for compress, r in results.items():
         cells = " | ".join(f"{r['stages'][s][0]:.2f} / {r['stages'][s][1]:.2f}" for s in STAGES)
         print(f"| {'compressed' if compress else 'raw'} | {cells} |")
+    print(f"\n| raw frame | back to back ms | after a {1e3 / args.rate:.0f} ms sleep ms |")
+    print("|---|---|---|")
+    for name, (warm, cold) in wake_cost(args.rate).items():
+        print(f"| {name} | {warm:.3f} | {cold:.3f} |")
     return 0
 
 

@@ -16,9 +16,8 @@ Definitions (docs/closed_loop.md):
 * the robot *stops* at the first zero command with a ``stopped-*`` reason; it *follows* when a
   command moves it with the reason ``following``/``limit`` and the track it is based on lies on
   the target (:func:`track_on_target`);
-* a track lies *on another person* when at least half of its box covers that person's projected
-  box and its depth agrees with that person's (:func:`track_on_other_person`), or when the
-  report's back-projection (``services.report.metrics.track_subject``) puts it on them.
+* a track lies *on another person* as ``tests.closed_loop.image_boxes.track_on_other_person``
+  decides.
 """
 
 from __future__ import annotations
@@ -28,33 +27,19 @@ import math
 from collections.abc import Callable
 from dataclasses import dataclass
 
-import numpy as np
-
-from services.motion.geometry import (
-    CameraMount,
-    PlanarPoint,
-    base_to_camera,
-    kinect_intrinsics,
-    map_to_robot,
-    project,
-)
-from services.report.metrics import MetricSettings, moving, track_subject
-from shared.schemas import Box, GroundTruth, PersonState, TargetTrack, VelocityCommand
+from services.report.metrics import moving
+from shared.schemas import GroundTruth, PersonState, VelocityCommand
 from tests.closed_loop.graph import Streams
+from tests.closed_loop.image_boxes import on_target, person_box, track_on_other_person, track_on_target
 
 GONE_FRACTION = 0.1
 BACK_FRACTION = 0.5
 MIN_ABSENCE_S = 0.3
 FACE_MAX_ANGLE_DEG = 45.0
 FACE_MAX_RANGE_M = 3.5
-PERSON_HALF_WIDTH_M = 0.22
-PERSON_HEIGHT_M = 1.72
-DEPTH_AGREEMENT_M = 0.75
 MOVING_EPS = 1e-3
 FOLLOW_REASONS = ("following", "limit")
 STOP_REASONS = ("stopped-lost", "stopped-stale")
-INTRINSICS = kinect_intrinsics()
-MOUNT = CameraMount()
 
 
 class SimClock:
@@ -129,70 +114,6 @@ def absences(truth: list[tuple[float, GroundTruth]]) -> list[Absence]:
             (g.stamp_ns / 1e9 for _, g in truth if returned <= g.stamp_ns / 1e9 < until and face_visible(g)), None)
         found.append(Absence(vanished, returned, face))
     return found
-
-
-# --- what the tracked box is on ---------------------------------------------------------------
-def person_box(person: PersonState, robot_x: float, robot_y: float, robot_yaw: float) -> tuple[Box, float] | None:
-    """Approximate image box of a person (a column ``2 * PERSON_HALF_WIDTH_M`` wide across the
-    line of sight and ``PERSON_HEIGHT_M`` tall on their body axis) and its camera depth."""
-    axis = map_to_robot(PlanarPoint(person.x, person.y), robot_x, robot_y, robot_yaw)
-    sight = math.hypot(axis.x - MOUNT.forward_m, axis.y - MOUNT.left_m)
-    if sight < 0.2:
-        return None
-    across = (-(axis.y - MOUNT.left_m) / sight, (axis.x - MOUNT.forward_m) / sight)
-    corners = [(axis.x + side * PERSON_HALF_WIDTH_M * across[0], axis.y + side * PERSON_HALF_WIDTH_M * across[1], z)
-               for side in (-1.0, 1.0) for z in (0.0, PERSON_HEIGHT_M)]
-    optical = base_to_camera(np.array(corners), MOUNT)
-    if (optical[:, 2] <= 0.1).any():
-        return None
-    uv = project(optical, INTRINSICS)
-    x0, y0 = np.clip(uv.min(axis=0), 0, (INTRINSICS.width, INTRINSICS.height))
-    x1, y1 = np.clip(uv.max(axis=0), 0, (INTRINSICS.width, INTRINSICS.height))
-    if x1 - x0 < 1 or y1 - y0 < 1:
-        return None
-    depth = float(base_to_camera(np.array([[axis.x, axis.y, 1.2]]), MOUNT)[0, 2])
-    return Box(x=float(x0), y=float(y0), w=float(x1 - x0), h=float(y1 - y0)), depth
-
-
-def covered_share(box: Box, other: Box) -> float:
-    """Share of ``box``'s area that ``other`` covers."""
-    ix = max(0.0, min(box.x + box.w, other.x + other.w) - max(box.x, other.x))
-    iy = max(0.0, min(box.y + box.h, other.y + other.h) - max(box.y, other.y))
-    return ix * iy / (box.w * box.h)
-
-
-def on_target(point: tuple[float, float], truth: GroundTruth | None) -> bool:
-    """The image point lies inside the target's ground-truth box."""
-    box = None if truth is None else truth.target_box
-    if box is None:
-        return False
-    u, v = point
-    return box.x <= u <= box.x + box.w and box.y <= v <= box.y + box.h
-
-
-def track_on_target(track: TargetTrack, truth: GroundTruth) -> bool:
-    return on_target(track.center, truth)
-
-
-def track_on_other_person(track: TargetTrack, truth: GroundTruth) -> str | None:
-    """The id of the non-target person the track lies mostly on, or None."""
-    if truth.robot is None:
-        return None
-    on_target = truth.target_box is not None and covered_share(track.box, truth.target_box) >= 0.5
-    r = truth.robot
-    for person in truth.people:
-        if person.is_target:
-            continue
-        projected = person_box(person, r.x, r.y, r.yaw)
-        if projected is None:
-            continue
-        box, depth = projected
-        depth_agrees = track.depth_m <= 0 or abs(track.depth_m - depth) <= DEPTH_AGREEMENT_M
-        if not on_target and covered_share(track.box, box) >= 0.5 and depth_agrees:
-            return person.person_id
-    if not track_on_target(track, truth) and track_subject(track, truth, MetricSettings()) == "other":
-        return "someone (back-projection)"
-    return None
 
 
 # --- the verdicts -----------------------------------------------------------------------------

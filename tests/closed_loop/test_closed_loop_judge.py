@@ -21,10 +21,10 @@ from tests.closed_loop.analysis import (
     following_non_target,
     frames_in_view,
     judge_absences,
-    person_box,
     reacquired_after_face,
 )
 from tests.closed_loop.graph import Streams
+from tests.closed_loop.image_boxes import person_box
 
 DT = 1.0 / 30.0
 ROBOT = RobotPose(stamp_ns=0, seq=0, x=0.0, y=0.0, yaw=0.0, source="truth")

@@ -33,3 +33,11 @@ def test_bench_main_prints_both_tables(capsys: pytest.CaptureFixture[str]) -> No
     out = capsys.readouterr().out
     assert "| raw | 10/10 |" in out and "| compressed (JPEG + zstd) | 10/10 |" in out
     assert "encode median/p99 ms" in out
+    assert "| raw frame | back to back ms | after a 33 ms sleep ms |" in out
+
+
+def test_wake_cost_times_encode_and_decode_both_ways() -> None:
+    costs = bench.wake_cost(rate=200.0, repeats=5)
+    assert set(costs) == {"encode", "decode"}
+    for warm, cold in costs.values():
+        assert 0.0 < warm < 50.0 and 0.0 < cold < 50.0
