@@ -37,11 +37,18 @@ from typing import Literal
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
 from deploy.profiles import (
-    DEFAULT_PROFILES, ProcessSpec, ProfileError, ProfileFile, RestartPolicy, customise,
-    get_profile, load_profiles, resolve,
+    DEFAULT_PROFILES,
+    ProcessSpec,
+    ProfileError,
+    ProfileFile,
+    RestartPolicy,
+    customise,
+    get_profile,
+    load_profiles,
+    resolve,
 )
-from deploy.router import DEFAULT_CONFIG as DEFAULT_ROUTER_CONFIG
 from deploy.readiness import wait_until_alive
+from deploy.router import DEFAULT_CONFIG as DEFAULT_ROUTER_CONFIG
 from deploy.supervisor import Output, OutputHandler, Supervisor, wait_for_port
 from shared.settings import BusSettings
 

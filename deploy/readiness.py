@@ -30,9 +30,8 @@ def wait_until_alive(bus_settings: BusSettings, services: Iterable[str], timeout
             changed.notify_all()
 
     try:
-        with ZenohBus(bus_settings) as bus, bus.watch_alive(on_alive):
-            with changed:
-                ready = changed.wait_for(lambda: not waiting or stop.is_set(), timeout_s)
+        with ZenohBus(bus_settings) as bus, bus.watch_alive(on_alive), changed:
+            ready = changed.wait_for(lambda: not waiting or stop.is_set(), timeout_s)
     except BusError as error:
         LOG.warning("cannot watch the services come up: %s", error)
         return False

@@ -16,8 +16,19 @@ from dataclasses import dataclass
 from typing import Generic, TypeVar
 
 from shared.schemas import (
-    Ack, EnrolRequest, FaceGallery, GroundTruth, Health, Message, Reacquired, RGBDFrame,
-    RobotPose, TargetInit, TargetPose, TargetTrack, VelocityCommand,
+    Ack,
+    EnrolRequest,
+    FaceGallery,
+    GroundTruth,
+    Health,
+    Message,
+    Reacquired,
+    RGBDFrame,
+    RobotPose,
+    TargetInit,
+    TargetPose,
+    TargetTrack,
+    VelocityCommand,
 )
 
 ROOT = "humanfollow"

@@ -10,7 +10,7 @@ per-publisher ``seq``. Images are numpy arrays (see ``shared.arrays``); geometry
 from __future__ import annotations
 
 import math
-from typing import Annotated, Literal, Union
+from typing import Annotated, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
 
@@ -264,9 +264,6 @@ class GroundTruth(Message):
 
 
 AnyMessage = Annotated[
-    Union[
-        RGBDFrame, TargetInit, TargetTrack, FaceGallery, Reacquired, EnrolRequest, Ack,
-        RobotPose, TargetPose, VelocityCommand, Health, GroundTruth,
-    ],
+    RGBDFrame | TargetInit | TargetTrack | FaceGallery | Reacquired | EnrolRequest | Ack | RobotPose | TargetPose | VelocityCommand | Health | GroundTruth,
     Field(discriminator="type"),
 ]

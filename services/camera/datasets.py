@@ -24,8 +24,14 @@ from pathlib import Path
 import numpy as np
 
 from services.camera.frames import (
-    FrameTruth, SourceError, SourceFrame, box_from_one_based, nominal_intrinsics, parse_box_rows,
-    read_depth16, read_rgb,
+    FrameTruth,
+    SourceError,
+    SourceFrame,
+    box_from_one_based,
+    nominal_intrinsics,
+    parse_box_rows,
+    read_depth16,
+    read_rgb,
 )
 from shared.schemas import Box, CameraIntrinsics
 

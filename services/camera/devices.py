@@ -49,7 +49,7 @@ class OpenCvSource:
         while True:
             ok, bgr = self.capture.read()
             if not ok or bgr is None:
-                if self.is_file and 0 < self.frame_count and index < self.frame_count - 1:
+                if self.is_file and self.frame_count > 0 and index < self.frame_count - 1:
                     raise SourceError(self.spec, index, f"video ends early or frame is corrupt ({self.frame_count} frames declared)")
                 if not self.is_file:
                     raise SourceError(self.spec, index, "camera/stream stopped delivering frames")

@@ -6,7 +6,6 @@
 
 from __future__ import annotations
 
-
 from pydantic import BaseModel, ConfigDict, Field
 
 from services.camera.frames import FrameSource, SourceError

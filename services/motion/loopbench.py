@@ -48,7 +48,7 @@ def oracle_track(frame: RGBDFrame, truth: GroundTruth, seq: int, min_visible: fl
 
 def run(scenario_name: str, seed: int, settings: MotionSettings, min_visible: float):  # noqa: ANN201
     from services.sim.scenarios import get_scenario
-    from services.sim.simulation import Simulation, SimSettings
+    from services.sim.simulation import SimSettings, Simulation
 
     sim = Simulation(get_scenario(scenario_name), seed, SimSettings(), closed_loop=True)
     core = MotionCore(settings)

@@ -16,7 +16,12 @@ from dataclasses import dataclass
 from pydantic import BaseModel, ConfigDict, Field
 
 from services.motion.geometry import (
-    CameraMount, PlanarPoint, kinect_intrinsics, robot_to_map, target_in_base, wrap_angle,
+    CameraMount,
+    PlanarPoint,
+    kinect_intrinsics,
+    robot_to_map,
+    target_in_base,
+    wrap_angle,
 )
 from shared.schemas import CameraIntrinsics, PersonLost, RobotPose, TargetPose, TargetTrack
 

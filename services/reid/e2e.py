@@ -46,7 +46,7 @@ ROOT = Path(__file__).resolve().parents[2]
 
 def render(scenario: str, seed: int) -> tuple[list[RGBDFrame], list[GroundTruth], float]:
     from services.sim.scenarios import get_scenario
-    from services.sim.simulation import Simulation, SimSettings
+    from services.sim.simulation import SimSettings, Simulation
 
     settings = SimSettings()
     sim = Simulation(get_scenario(scenario), seed=seed, settings=settings)

@@ -17,8 +17,8 @@ import pydantic
 
 from services.sim.camera import CameraSettings
 from services.sim.scenarios import SCENARIOS
-from services.sim.simulation import SimSettings, Simulation
 from services.sim.service import SimServiceSettings, Watchers, run
+from services.sim.simulation import SimSettings, Simulation
 from shared.keys import Keys
 from shared.runtime import ServiceRuntime
 from shared.settings import add_bus_arguments, bus_settings_from_args

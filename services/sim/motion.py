@@ -10,7 +10,7 @@ from __future__ import annotations
 import bisect
 import math
 from dataclasses import dataclass
-from typing import Annotated, Literal, Union
+from typing import Annotated, Literal
 
 from pydantic import BaseModel, ConfigDict, Field
 
@@ -49,7 +49,7 @@ class WaitUntil(_Action):
     time_s: float = Field(ge=0, description="stand still until this sim time")
 
 
-Action = Annotated[Union[Walk, Turn, Pause, Squat, WaitUntil], Field(discriminator="kind")]
+Action = Annotated[Walk | Turn | Pause | Squat | WaitUntil, Field(discriminator="kind")]
 
 
 class Script(_Action):

@@ -26,7 +26,7 @@ import math
 from pydantic import BaseModel, ConfigDict, Field
 
 from services.sim.body import Appearance
-from services.sim.motion import Pause, Script, Squat, Turn, Walk, WaitUntil
+from services.sim.motion import Pause, Script, Squat, Turn, WaitUntil, Walk
 from services.sim.textures import TextureSpec
 
 

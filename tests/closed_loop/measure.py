@@ -20,6 +20,7 @@ from pathlib import Path
 
 from services.report.metrics import MetricSettings, Received, compute_metrics
 from services.sim.scenarios import get_scenario
+from shared.settings import free_tcp_port
 from tests.closed_loop.analysis import (
     following_non_target,
     frames_in_view,
@@ -27,7 +28,6 @@ from tests.closed_loop.analysis import (
     reacquired_after_face,
 )
 from tests.closed_loop.graph import running_graph
-from shared.settings import free_tcp_port
 
 log = logging.getLogger("tests.closed_loop.measure")
 

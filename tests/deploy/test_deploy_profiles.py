@@ -8,7 +8,12 @@ from pathlib import Path
 import pytest
 
 from deploy.profiles import (
-    DEFAULT_PROFILES, ProfileError, customise, get_profile, load_profiles, resolve,
+    DEFAULT_PROFILES,
+    ProfileError,
+    customise,
+    get_profile,
+    load_profiles,
+    resolve,
 )
 
 BUS = {"HF_ZENOH_MODE": "client", "HF_ZENOH_CONNECT": "tcp/127.0.0.1:7447"}

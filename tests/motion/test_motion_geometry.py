@@ -10,8 +10,17 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from services.motion.geometry import (
-    CameraMount, PlanarPoint, back_project, base_to_camera, camera_to_base, kinect_intrinsics,
-    map_to_robot, project, robot_to_map, target_in_base, wrap_angle,
+    CameraMount,
+    PlanarPoint,
+    back_project,
+    base_to_camera,
+    camera_to_base,
+    kinect_intrinsics,
+    map_to_robot,
+    project,
+    robot_to_map,
+    target_in_base,
+    wrap_angle,
 )
 from shared.schemas import CameraIntrinsics
 

@@ -6,7 +6,10 @@ import numpy as np
 import pytest
 
 from services.reid.bodyseg import (
-    depth_in_metres, face_depth, geometric_upper_body, segment_upper_body,
+    depth_in_metres,
+    face_depth,
+    geometric_upper_body,
+    segment_upper_body,
 )
 from services.reid.settings import SegmentationSettings
 from shared.schemas import Box

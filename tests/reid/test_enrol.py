@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from services.reid.enrol import EnrolStatus, Enrolment, choose_target, follow_target
+from services.reid.enrol import Enrolment, EnrolStatus, choose_target, follow_target
 from services.reid.faces import Face
 from services.reid.settings import ReidSettings
 

@@ -13,7 +13,11 @@ import numpy as np
 import pytest
 
 from services.reid.gallery import (
-    Gallery, GalleryError, add_diverse, load_gallery, save_gallery,
+    Gallery,
+    GalleryError,
+    add_diverse,
+    load_gallery,
+    save_gallery,
 )
 
 SHA = "a" * 64

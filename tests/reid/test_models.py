@@ -8,8 +8,13 @@ from pathlib import Path
 import pytest
 
 from services.reid.models import (
-    DETECTOR_FILE, PINNED_SHA256, RECOGNIZER_FILE, ModelFileError, default_model_dir,
-    locate_models, sha256_of,
+    DETECTOR_FILE,
+    PINNED_SHA256,
+    RECOGNIZER_FILE,
+    ModelFileError,
+    default_model_dir,
+    locate_models,
+    sha256_of,
 )
 
 

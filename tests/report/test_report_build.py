@@ -7,14 +7,13 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from test_report_metrics import scripted_run  # noqa: E402  (same folder, pytest rootdir import)
 
 from services.recorder.mcapfile import RecordingWriter, WriterSettings
 from services.report.__main__ import main
 from shared.codec import encode
 from shared.keys import Keys
 from shared.schemas import CameraIntrinsics, RGBDFrame
-
-from test_report_metrics import scripted_run  # noqa: E402  (same folder, pytest rootdir import)
 
 KEYS = Keys("robot1")
 

@@ -45,11 +45,10 @@ def test_sigterm_stops_a_service_within_two_seconds(free_port: int) -> None:
 def test_first_message_is_not_lost_when_waiting_for_a_match(free_port: int) -> None:
     endpoint = f"tcp/127.0.0.1:{free_port}"
     with ZenohBus(BusSettings(listen=(endpoint,))) as listener, \
-            ZenohBus(BusSettings(connect=(endpoint,))) as talker:
-        with talker.publisher(talker.keys.cmd_vel) as publisher:
-            with listener.queue(listener.keys.cmd_vel) as inbox:
-                assert publisher.wait_for_subscribers(5.0)
-                publisher.put(VelocityCommand(stamp_ns=1, seq=1, linear=0.0, angular=0.0,
-                                              reason="stopped-stale"))
-                first = inbox.get(5.0)
-            assert first is not None and first.seq == 1
+            ZenohBus(BusSettings(connect=(endpoint,))) as talker, talker.publisher(talker.keys.cmd_vel) as publisher:
+        with listener.queue(listener.keys.cmd_vel) as inbox:
+            assert publisher.wait_for_subscribers(5.0)
+            publisher.put(VelocityCommand(stamp_ns=1, seq=1, linear=0.0, angular=0.0,
+                                          reason="stopped-stale"))
+            first = inbox.get(5.0)
+        assert first is not None and first.seq == 1

@@ -8,8 +8,21 @@ from pydantic import BaseModel
 
 from shared.codec import MESSAGE_TYPES, DecodeError, decode, encode, peek_header, peek_type
 from shared.schemas import (
-    SCHEMA_VERSION, Ack, Box, CameraIntrinsics, EnrolRequest, FaceGallery, GroundTruth, Health,
-    PersonState, Reacquired, RGBDFrame, RobotPose, TargetInit, TargetPose, TargetTrack,
+    SCHEMA_VERSION,
+    Ack,
+    Box,
+    CameraIntrinsics,
+    EnrolRequest,
+    FaceGallery,
+    GroundTruth,
+    Health,
+    PersonState,
+    Reacquired,
+    RGBDFrame,
+    RobotPose,
+    TargetInit,
+    TargetPose,
+    TargetTrack,
     VelocityCommand,
 )
 from tests.shared.payloads import assemble, tamper

@@ -54,13 +54,12 @@ def test_frames_cross_a_real_session_whatever_the_pool(free_port: int, pool_byte
                         rgb=rng.integers(0, 256, (480, 640, 3), dtype=np.uint8),
                         depth=rng.integers(0, 9000, (480, 640), dtype=np.uint16)) for i in range(3)]
     with ZenohBus(BusSettings(listen=(endpoint,)), shm_pool_bytes=pool_bytes) as sender, \
-            ZenohBus(BusSettings(connect=(endpoint,))) as receiver:
-        with receiver.queue(receiver.keys.frames) as inbox, \
+            ZenohBus(BusSettings(connect=(endpoint,))) as receiver, receiver.queue(receiver.keys.frames) as inbox, \
                 sender.publisher(sender.keys.frames, reliable=True) as publisher:
-            assert publisher.wait_for_subscribers(5.0)
-            for frame in frames:
-                publisher.put(frame)
-            got = [inbox.get(5.0) for _ in frames]
+        assert publisher.wait_for_subscribers(5.0)
+        for frame in frames:
+            publisher.put(frame)
+        got = [inbox.get(5.0) for _ in frames]
     assert [g.seq for g in got if g is not None] == [0, 1, 2]
     for sent, received in zip(frames, got):
         assert np.array_equal(sent.rgb, received.rgb) and np.array_equal(sent.depth, received.depth)

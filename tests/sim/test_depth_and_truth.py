@@ -6,9 +6,9 @@ import math
 
 import numpy as np
 import pytest
+from sim_studio import mask_box
 
 from services.sim.sensor import SensorSettings, depth_sigma
-from sim_studio import mask_box
 
 SENSOR = SensorSettings()
 

@@ -6,7 +6,7 @@ import math
 
 import pytest
 
-from services.sim.motion import Pause, Script, Squat, Timeline, Turn, Walk, WaitUntil
+from services.sim.motion import Pause, Script, Squat, Timeline, Turn, WaitUntil, Walk
 
 
 def test_walk_takes_distance_over_speed_after_turning() -> None:

@@ -90,9 +90,10 @@ def test_odometry_drifts_slam_is_close() -> None:
 
 
 def test_bumper_stops_robot_at_walls_and_people() -> None:
+    from sim_studio import LOW_RES
+
     from services.sim.scenarios import get_scenario
     from services.sim.simulation import Simulation
-    from sim_studio import LOW_RES
 
     sim = Simulation(get_scenario("short_disappearance"), 1, LOW_RES, closed_loop=True)
     sim.step()
@@ -106,10 +107,11 @@ def test_bumper_stops_robot_at_walls_and_people() -> None:
 
 
 def test_bumper_stops_robot_before_a_person() -> None:
+    from sim_studio import LOW_RES
+
     from services.sim.collision import PERSON_RADIUS_M, ROBOT_RADIUS_M
     from services.sim.scenarios import get_scenario
     from services.sim.simulation import Simulation
-    from sim_studio import LOW_RES
 
     sim = Simulation(get_scenario("turn_and_fast"), 1, LOW_RES, closed_loop=True)   # target stands at (2, -1)
     sim.step()

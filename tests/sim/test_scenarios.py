@@ -7,16 +7,15 @@ import math
 
 import numpy as np
 import pytest
+from sim_studio import LOW_RES, mask_box
 
 from services.sim.motion import Timeline, Walk
 from services.sim.recording import render_messages, render_to_mcap
-from services.sim.scenarios import SCENARIOS
+from services.sim.scenarios import SCENARIOS, get_scenario
 from services.sim.simulation import SimSettings, Simulation
-from services.sim.scenarios import get_scenario
 from shared.codec import decode, encode
 from shared.keys import Keys
 from shared.schemas import GroundTruth, RGBDFrame
-from sim_studio import LOW_RES, mask_box
 
 SETTINGS = SimSettings()
 KEYS = Keys("robot1")

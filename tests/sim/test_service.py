@@ -6,12 +6,12 @@ import threading
 import time
 
 import pytest
+from sim_studio import LOW_RES
 
 from services.sim.service import SimServiceSettings, run
 from shared.membus import MemoryBus
 from shared.runtime import Counters
 from shared.schemas import Box, GroundTruth, RGBDFrame, RobotPose, TargetTrack, VelocityCommand
-from sim_studio import LOW_RES
 
 
 def _collect(bus: MemoryBus):
