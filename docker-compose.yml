@@ -27,6 +27,7 @@ x-humanfollow: &humanfollow
       condition: service_started
   restart: unless-stopped
   init: true                      # forwards SIGTERM and reaps children
+  ipc: "service:router"           # one /dev/shm for all: frames can go by Zenoh shared memory
   stop_signal: SIGTERM
   stop_grace_period: 5s           # services stop within 2 s on SIGTERM; SIGKILL after 5 s
   volumes:
@@ -51,6 +52,11 @@ services:
       RUST_LOG: ${HF_ROUTER_LOG:-info}
     restart: unless-stopped
     init: true
+    # The services share this container's IPC namespace, so its /dev/shm holds their Zenoh
+    # shared-memory pools (32 MiB per process publishing arrays: shared/shmpool.py). Where
+    # shared memory cannot be used, Zenoh sends the bytes over the link instead.
+    ipc: shareable
+    shm_size: 256m
     # The image's entrypoint runs zenohd with this command. No healthcheck here: every
     # service's healthcheck opens its session through this router, so a dead router already
     # shows as every service unhealthy.

@@ -165,3 +165,11 @@ def test_image_requirements_are_the_pyproject_dependencies_and_extras() -> None:
     assert with_extra == project["dependencies"] + project["optional-dependencies"]["realsense"]
     with pytest.raises(SystemExit, match="unknown extras nope"):
         image_requirements.requirements(ROOT / "pyproject.toml", ["nope"])
+
+
+def test_services_share_the_routers_shared_memory(compose: dict) -> None:
+    """Zenoh hands frames over in /dev/shm only between processes that see the same one."""
+    services = compose["services"]
+    assert services[ROUTER]["ipc"] == "shareable"
+    assert int(services[ROUTER]["shm_size"].rstrip("m")) >= 64 * 2   # room for two 32 MiB pools and more
+    assert {name for name, service in services.items() if service.get("ipc") != f"service:{ROUTER}"} == {ROUTER}
