@@ -35,7 +35,8 @@ class DemoSettings(BaseModel):
     report_dir: Path = Field(description="one sub-folder per scenario is written here")
     seed: int = Field(description="seed of the simulator (people, noise)")
     port: int | None = Field(description="router port; None picks a free one")
-    pacing: Literal["lockstep", "realtime"] = Field(description="simulator clock: lockstep (reproducible metrics) or realtime")
+    pacing: Literal["lockstep", "realtime"] = Field(
+        description="simulator clock: lockstep (reproducible metrics) or realtime")
     launcher_timeout_s: float = Field(gt=0, description="longest a scenario may take, wall clock")
 
 

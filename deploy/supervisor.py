@@ -13,6 +13,7 @@ router last), waits ``grace_s``, then SIGKILLs what is left.
 
 from __future__ import annotations
 
+import contextlib
 import ctypes
 import logging
 import os
@@ -190,7 +191,8 @@ class Supervisor:
                     if outcome is not None:
                         return outcome
             if child.restart_at is not None and now >= child.restart_at:
-                if not self.start(child):
+                started = self.start(child)
+                if not started:
                     child.restart_at = now + self.policy.max_backoff_s
         return None
 
@@ -230,7 +232,5 @@ class Supervisor:
     @staticmethod
     def _signal(child: Child, signum: signal.Signals) -> None:
         assert child.process is not None
-        try:
+        with contextlib.suppress(ProcessLookupError):  # already gone between poll and kill
             os.killpg(child.process.pid, signum)
-        except ProcessLookupError:
-            pass  # already gone between poll and kill

@@ -264,6 +264,7 @@ class GroundTruth(Message):
 
 
 AnyMessage = Annotated[
-    RGBDFrame | TargetInit | TargetTrack | FaceGallery | Reacquired | EnrolRequest | Ack | RobotPose | TargetPose | VelocityCommand | Health | GroundTruth,
+    RGBDFrame | TargetInit | TargetTrack | FaceGallery | Reacquired | EnrolRequest | Ack | RobotPose | TargetPose
+    | VelocityCommand | Health | GroundTruth,
     Field(discriminator="type"),
 ]

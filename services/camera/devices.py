@@ -50,7 +50,8 @@ class OpenCvSource:
             ok, bgr = self.capture.read()
             if not ok or bgr is None:
                 if self.is_file and self.frame_count > 0 and index < self.frame_count - 1:
-                    raise SourceError(self.spec, index, f"video ends early or frame is corrupt ({self.frame_count} frames declared)")
+                    raise SourceError(self.spec, index,
+                                      f"video ends early or frame is corrupt ({self.frame_count} frames declared)")
                 if not self.is_file:
                     raise SourceError(self.spec, index, "camera/stream stopped delivering frames")
                 return

@@ -94,7 +94,7 @@ def _check_complete(data: bytes, path: Path, frame: int) -> None:
     if data[:2] == b"\xff\xd8":
         if b"\xff\xd9" not in data[-64:].rstrip(b"\x00"):
             raise SourceError(path, frame, "truncated JPEG (no end-of-image marker)")
-    elif data[:8] == b"\x89PNG\r\n\x1a\n":
+    elif data[:8] == b"\x89PNG\r\n\x1a\n":  # noqa: SIM102 - kept parallel to the JPEG branch above
         if b"IEND" not in data[-16:]:
             raise SourceError(path, frame, "truncated PNG (no IEND chunk)")
 

@@ -42,7 +42,8 @@ class RecordingSource:
             try:
                 decoded = decode(message.payload)
             except DecodeError as error:
-                raise SourceError(self.path, index, f"undecodable {message.schema_name} on {message.key}: {error}") from None
+                raise SourceError(self.path, index,
+                                  f"undecodable {message.schema_name} on {message.key}: {error}") from None
             if isinstance(decoded, RGBDFrame):
                 if pending is not None:
                     yield pending, truth

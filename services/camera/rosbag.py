@@ -133,7 +133,8 @@ class RosbagSource:
             k = getattr(msg, "K", None)
         if k is None or float(k[0]) <= 0 or float(k[4]) <= 0:
             return nominal_intrinsics(width, height)
-        return CameraIntrinsics(fx=float(k[0]), fy=float(k[4]), cx=float(k[2]), cy=float(k[5]), width=width, height=height)
+        return CameraIntrinsics(fx=float(k[0]), fy=float(k[4]), cx=float(k[2]), cy=float(k[5]),
+                                width=width, height=height)
 
     def _records(self) -> Iterator[tuple[str, _Raw]]:
         wanted = [c for c in (self.colour, self.depth, self.info) if c is not None]
@@ -181,7 +182,8 @@ class RosbagSource:
         except ValueError as error:
             raise SourceError(self.path, colour.ordinal, str(error)) from None
         if depth_mm is not None and depth_mm.shape != rgb.shape[:2]:
-            raise SourceError(self.path, colour.ordinal, f"depth {depth_mm.shape} is not registered to colour {rgb.shape[:2]}")
+            raise SourceError(self.path, colour.ordinal,
+                              f"depth {depth_mm.shape} is not registered to colour {rgb.shape[:2]}")
         cache_key = (id(state["info"]), rgb.shape[:2])
         if state["intrinsics_key"] != cache_key:
             state["intrinsics"] = self._intrinsics(state["info"], rgb.shape[1], rgb.shape[0])

@@ -31,11 +31,13 @@ class CameraSettings(BaseModel):
     model_config = ConfigDict(frozen=True, extra="forbid")
 
     source: str = Field(description="source spec, e.g. otb:/data/Girl (see services.camera.sources)")
-    rate_hz: float | None = Field(default=None, ge=0, description="frames/s instead of the source's timing; 0 = unpaced")
+    rate_hz: float | None = Field(
+        default=None, ge=0, description="frames/s instead of the source's timing; 0 = unpaced")
     compress: bool = Field(default=False, description="JPEG colour and zstd depth on the wire (offboard links)")
     max_frames: int = Field(default=0, ge=0, description="stop after this many frames (0 = whole source)")
     frame_id: str = Field(default="camera", description="frame_id of published frames")
-    wait_subscribers_s: float = Field(default=5.0, ge=0, description="file sources: wait this long for a frame subscriber before the first frame")
+    wait_subscribers_s: float = Field(
+        default=5.0, ge=0, description="file sources: wait this long for a frame subscriber before the first frame")
 
 
 class Pacer:
@@ -94,7 +96,8 @@ def run_camera(bus: ZenohBus | MemoryBus, source: FrameSource, settings: CameraS
     frames_publisher = bus.publisher(keys.frames, compress=settings.compress, reliable=not source.live)
     with frames_publisher as frames, bus.publisher(keys.ground_truth) as truths:
         if not source.live and settings.wait_subscribers_s > 0:
-            if not frames.wait_for_subscribers(settings.wait_subscribers_s):
+            matched = frames.wait_for_subscribers(settings.wait_subscribers_s)
+            if not matched:
                 log.warning("no subscriber for %s after %.1f s; publishing anyway", keys.frames.key,
                             settings.wait_subscribers_s)
         count = 0

@@ -57,14 +57,14 @@ def main(argv: list[str] | None = None) -> int:
     add_bus_arguments(parser)
     args = parser.parse_args(argv)
     table = PeerTable()
-    with ServiceRuntime(args.name, bus_settings_from_args(args)) as rt:
-        with rt.bus.watch_alive(table.on_alive), rt.bus.subscribe(rt.keys.all_health, table.on_health):
-            next_report = time.monotonic() + args.period
-            while rt.sleep(0.1):
-                if time.monotonic() >= next_report:
-                    next_report += args.period
-                    for line in table.status_lines():
-                        log.info("status %s", line)
+    with ServiceRuntime(args.name, bus_settings_from_args(args)) as rt, \
+            rt.bus.watch_alive(table.on_alive), rt.bus.subscribe(rt.keys.all_health, table.on_health):
+        next_report = time.monotonic() + args.period
+        while rt.sleep(0.1):
+            if time.monotonic() >= next_report:
+                next_report += args.period
+                for line in table.status_lines():
+                    log.info("status %s", line)
     return 0
 
 

@@ -46,33 +46,63 @@ class ControllerSettings(BaseModel):
     follow_distance_m: float = Field(default=1.2, gt=0.3, description="distance kept to the person, m")
     distance_dead_band_m: float = Field(default=0.05, ge=0.0, description="|distance error| ignored below this, m")
     heading_dead_band_rad: float = Field(default=0.04, ge=0.0, description="|bearing| ignored below this, rad")
-    linear_gain: float = Field(default=2.5, gt=0.0, description="m/s of forward speed per m of distance error near the follow distance (farther, the braking-limited branch takes over)")
+    linear_gain: float = Field(
+        default=2.5, gt=0.0,
+        description="m/s of forward speed per m of distance error near the follow distance "
+                    "(farther, the braking-limited branch takes over)")
     angular_gain: float = Field(default=2.0, gt=0.0, description="rad/s of turn rate per rad of bearing")
-    feedforward_gain: float = Field(default=1.0, ge=0.0, le=1.5, description="share of the person's radial speed fed forward (0 = pure P)")
-    feedforward_tau_s: float = Field(default=0.4, gt=0.0, description="smoothing time constant of the radial speed estimate while the person speeds up, s")
-    feedforward_fall_tau_s: float = Field(default=0.1, gt=0.0, description="smoothing time constant while the person slows down (a person can stop within a step; a slow estimate drives the robot on into them), s")
-    max_linear_mps: float = Field(default=1.2, gt=0.0, description="forward speed limit (the simulated base's; set a real base's own), m/s")
-    max_reverse_mps: float = Field(default=0.25, ge=0.0, description="backward speed limit when the person comes too close (0: never reverse), m/s")
+    feedforward_gain: float = Field(
+        default=1.0, ge=0.0, le=1.5, description="share of the person's radial speed fed forward (0 = pure P)")
+    feedforward_tau_s: float = Field(
+        default=0.4, gt=0.0,
+        description="smoothing time constant of the radial speed estimate while the person speeds up, s")
+    feedforward_fall_tau_s: float = Field(
+        default=0.1, gt=0.0,
+        description="smoothing time constant while the person slows down "
+                    "(a person can stop within a step; a slow estimate drives the robot on into them), s")
+    max_linear_mps: float = Field(
+        default=1.2, gt=0.0, description="forward speed limit (the simulated base's; set a real base's own), m/s")
+    max_reverse_mps: float = Field(
+        default=0.25, ge=0.0,
+        description="backward speed limit when the person comes too close (0: never reverse), m/s")
     max_angular_rps: float = Field(default=2.0, gt=0.0, description="turn rate limit (the simulated base's), rad/s")
-    turn_feedforward_gain: float = Field(default=1.0, ge=0.0, le=1.5, description="share of the person's bearing rate fed forward to the turn rate while she heads out of the image (0 = pure P)")
-    turn_feedforward_tau_s: float = Field(default=0.15, gt=0.0, description="smoothing time constant of the bearing rate estimate, s")
-    turn_feedforward_edge_rad: tuple[float, float] = Field(default=(0.1, 0.3), description="|bearing| at which the turn feed-forward starts and reaches its full gain (centred: the P law alone), rad")
+    turn_feedforward_gain: float = Field(
+        default=1.0, ge=0.0, le=1.5,
+        description="share of the person's bearing rate fed forward to the turn rate "
+                    "while she heads out of the image (0 = pure P)")
+    turn_feedforward_tau_s: float = Field(
+        default=0.15, gt=0.0, description="smoothing time constant of the bearing rate estimate, s")
+    turn_feedforward_edge_rad: tuple[float, float] = Field(
+        default=(0.1, 0.3),
+        description="|bearing| at which the turn feed-forward starts and reaches its full gain "
+                    "(centred: the P law alone), rad")
     linear_accel_mps2: float = Field(default=1.0, gt=0.0, description="speeding-up limit while following, m/s^2")
-    linear_decel_mps2: float = Field(default=1.0, gt=0.0, description="slowing-down limit while following, and the braking the base is assumed to manage, m/s^2")
-    reaction_time_s: float = Field(default=0.15, ge=0.0, description="delay from a person stopping to the base braking: frame-to-command p99 (~60 ms measured) + a frame to see it + a base tick; add the camera's own latency on a real robot, s")
-    min_distance_m: float = Field(default=0.7, gt=0.0, description="forward speed is capped so that braking at linear_decel stops this far from the person, m")
-    angular_accel_rps2: float = Field(default=4.0, gt=0.0, description="turn-rate change limit while following, rad/s^2")
+    linear_decel_mps2: float = Field(
+        default=1.0, gt=0.0,
+        description="slowing-down limit while following, and the braking the base is assumed to manage, m/s^2")
+    reaction_time_s: float = Field(
+        default=0.15, ge=0.0,
+        description="delay from a person stopping to the base braking: frame-to-command p99 (~60 ms measured) "
+                    "+ a frame to see it + a base tick; add the camera's own latency on a real robot, s")
+    min_distance_m: float = Field(
+        default=0.7, gt=0.0,
+        description="forward speed is capped so that braking at linear_decel stops this far from the person, m")
+    angular_accel_rps2: float = Field(
+        default=4.0, gt=0.0, description="turn-rate change limit while following, rad/s^2")
     brake_decel_mps2: float = Field(default=10.0, gt=0.0, description="slowing-down limit when stopping, m/s^2")
     angular_brake_rps2: float = Field(default=20.0, gt=0.0, description="turn-rate decay limit when stopping, rad/s^2")
-    stale_after_s: float = Field(default=0.3, gt=0.0, description="newest track older than this (host receive time) -> stop, s")
+    stale_after_s: float = Field(
+        default=0.3, gt=0.0, description="newest track older than this (host receive time) -> stop, s")
     max_step_s: float = Field(default=0.1, gt=0.0, description="longest dt used for one acceleration step, s")
-    max_feedforward_gap_s: float = Field(default=0.5, gt=0.0, description="tracks further apart (capture time) restart the speed estimate, s")
+    max_feedforward_gap_s: float = Field(
+        default=0.5, gt=0.0, description="tracks further apart (capture time) restart the speed estimate, s")
 
     @model_validator(mode="after")
     def _edges_in_order(self) -> ControllerSettings:
         start, full = self.turn_feedforward_edge_rad
         if not 0.0 <= start < full:
-            raise ValueError(f"turn_feedforward_edge_rad must be 0 <= start < full, got {self.turn_feedforward_edge_rad}")
+            raise ValueError(f"turn_feedforward_edge_rad must be 0 <= start < full, "
+                             f"got {self.turn_feedforward_edge_rad}")
         return self
 
 
@@ -103,7 +133,8 @@ def _clip(value: float, low: float, high: float) -> float:
 
 def _ramp(current: float, target: float, up: float, down: float, dt: float) -> float:
     """Move ``current`` toward ``target`` by at most ``up*dt`` (|speed| growing) or ``down*dt``."""
-    growing = abs(target) > abs(current) and (current == 0.0 or math.copysign(1.0, target) == math.copysign(1.0, current))
+    growing = abs(target) > abs(current) and (
+        current == 0.0 or math.copysign(1.0, target) == math.copysign(1.0, current))
     limit = (up if growing else down) * dt
     return current + _clip(target - current, -limit, limit)
 

@@ -18,7 +18,8 @@ class MotionSettings(BaseModel):
     mount: CameraMount = Field(default_factory=CameraMount, description="camera-to-base extrinsics")
     controller: ControllerSettings = Field(default_factory=ControllerSettings, description="gains, limits, safety")
     max_depth_m: float = Field(default=8.0, gt=0.0, description="depths beyond this are treated as invalid, m")
-    behind_surface_m: float = Field(default=0.1, ge=0.0, le=0.5, description="body axis behind the seen surface (half the chest depth), m")
+    behind_surface_m: float = Field(
+        default=0.1, ge=0.0, le=0.5, description="body axis behind the seen surface (half the chest depth), m")
     rate_hz: float = Field(default=20.0, ge=5.0, le=200.0, description="minimum command rate (heartbeat), Hz")
 
 

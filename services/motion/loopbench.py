@@ -69,7 +69,8 @@ def run(scenario_name: str, seed: int, settings: MotionSettings, min_visible: fl
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="loopbench", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser = argparse.ArgumentParser(prog="loopbench", description=__doc__,
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--scenario", action="append", help="scenario name (repeatable; default: all five)")
     parser.add_argument("--seed", type=int, default=1)
     parser.add_argument("--min-visible", type=float, default=0.5, help="oracle PL = 0 from this visible share")
@@ -88,9 +89,11 @@ def main(argv: list[str] | None = None) -> int:
     for name in args.scenario or list(SCENARIOS):
         sim, truth, tracks, commands, frames = run(name, args.seed, settings, args.min_visible)
         results[name] = compute_metrics(truth, tracks, commands, frames, MetricSettings(
-            follow_distance_m=settings.controller.follow_distance_m, intrinsics=settings.intrinsics, mount=settings.mount))
+            follow_distance_m=settings.controller.follow_distance_m, intrinsics=settings.intrinsics,
+            mount=settings.mount))
         if args.out:
-            robot = [RoutePoint(r.msg.stamp_ns, r.msg.robot.x, r.msg.robot.y, r.msg.robot.yaw) for r in truth if r.msg.robot]
+            robot = [RoutePoint(r.msg.stamp_ns, r.msg.robot.x, r.msg.robot.y, r.msg.robot.yaw)
+                     for r in truth if r.msg.robot]
             person = [RoutePoint(r.msg.stamp_ns, p.x, p.y) for r in truth for p in r.msg.people if p.is_target]
             from services.pose.mapfile import load_outline
 

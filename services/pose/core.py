@@ -34,12 +34,16 @@ class PoseSettings(BaseModel):
     intrinsics: CameraIntrinsics = Field(default_factory=kinect_intrinsics, description="colour camera pinhole model")
     mount: CameraMount = Field(default_factory=CameraMount, description="camera-to-base extrinsics")
     max_depth_m: float = Field(default=8.0, gt=0.0, description="depths beyond this are treated as invalid, m")
-    behind_surface_m: float = Field(default=0.1, ge=0.0, le=0.5, description="body axis behind the seen surface (half the chest depth), m")
-    match_tolerance_s: float = Field(default=0.2, gt=0.0, description="a track may be this far outside the pose history and still use its end, s")
+    behind_surface_m: float = Field(
+        default=0.1, ge=0.0, le=0.5, description="body axis behind the seen surface (half the chest depth), m")
+    match_tolerance_s: float = Field(
+        default=0.2, gt=0.0, description="a track may be this far outside the pose history and still use its end, s")
     max_pose_age_s: float = Field(default=0.5, gt=0.0, description="fallback: newest pose if received within this, s")
     history_s: float = Field(default=5.0, gt=0.0, description="robot poses kept for interpolation, s")
-    route_min_step_m: float = Field(default=0.05, ge=0.0, description="route points closer than this to the previous one are skipped, m")
-    max_person_speed_mps: float = Field(default=3.0, gt=0.0, description="person route points implying a faster jump are outliers, m/s")
+    route_min_step_m: float = Field(
+        default=0.05, ge=0.0, description="route points closer than this to the previous one are skipped, m")
+    max_person_speed_mps: float = Field(
+        default=3.0, gt=0.0, description="person route points implying a faster jump are outliers, m/s")
     max_route_points: int = Field(default=200_000, gt=10, description="per route; the oldest half is thinned when full")
 
 

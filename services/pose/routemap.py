@@ -93,8 +93,8 @@ def render_route_map(robot: Sequence[RoutePoint], person: Sequence[RoutePoint], 
             ax.quiver([p.x for p in arrows], [p.y for p in arrows],
                       [style.arrow_length_m * math.cos(p.yaw) for p in arrows],
                       [style.arrow_length_m * math.sin(p.yaw) for p in arrows],
-                      angles="xy", scale_units="xy", scale=1.0, color="midnightblue", width=0.005, headwidth=4.5, zorder=3,
-                      label="robot orientation")
+                      angles="xy", scale_units="xy", scale=1.0, color="midnightblue", width=0.005, headwidth=4.5,
+                      zorder=3, label="robot orientation")
             ax.plot(robot[0].x, robot[0].y, "o", color="blue", markersize=8, label="robot start")
         if person:
             ax.plot(person[0].x, person[0].y, "s", color="red", markersize=7, label="person start")

@@ -20,7 +20,8 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--flush-interval", type=float, default=0.05,
                         help="seconds of data at most lost if the recorder is killed")
     parser.add_argument("--compression", choices=("none", "zstd", "lz4"), default="none", help="chunk compression")
-    parser.add_argument("--max-size-mb", type=float, default=0.0, help="rotate to a new file after this size (0 = never)")
+    parser.add_argument("--max-size-mb", type=float, default=0.0,
+                        help="rotate to a new file after this size (0 = never)")
     parser.add_argument("--max-duration", type=float, default=0.0, help="rotate after this many seconds (0 = never)")
     parser.add_argument("--queue-size", type=int, default=512, help="messages buffered between bus and disk")
     add_bus_arguments(parser)

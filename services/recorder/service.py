@@ -30,7 +30,8 @@ class RecorderSettings(BaseModel):
     model_config = ConfigDict(frozen=True, extra="forbid")
 
     writer: WriterSettings = Field(description="output file, chunking, flushing, rotation")
-    key_exprs: tuple[str, ...] = Field(default=(), description="Zenoh key expressions (empty = everything of the robot)")
+    key_exprs: tuple[str, ...] = Field(
+        default=(), description="Zenoh key expressions (empty = everything of the robot)")
     queue_size: int = Field(default=512, gt=0, description="messages buffered between the bus and the disk")
 
 
@@ -73,7 +74,8 @@ def write_pending(intake: Intake, writer: RecordingWriter, timeout: float, count
     return written
 
 
-def run_recorder(bus: ZenohBus | MemoryBus, settings: RecorderSettings, stopping: threading.Event, counters: Counters) -> int:
+def run_recorder(bus: ZenohBus | MemoryBus, settings: RecorderSettings, stopping: threading.Event,
+                 counters: Counters) -> int:
     exprs = settings.key_exprs or (bus.keys.everything,)
     intake = Intake(settings.queue_size)
     writer = RecordingWriter(settings.writer)

@@ -155,7 +155,7 @@ def report(frames, truths, inbox: Inbox, published: dict[int, float], log_dir: P
     print(f"logs: {log_dir}")
     print(f"frames published {len(published)}, tracks received {len(tracks)}, "
           f"inits {len(inbox.inits)}, reacquired {len(inbox.reacquired)}")
-    for arrival, init in inbox.inits:
+    for _arrival, init in inbox.inits:
         print(f"TargetInit ({init.source}) for frame {init.frame_seq}: box IoU with truth "
               f"{_iou(init.box, truth_of[init.frame_seq].target_box):.2f}")
     previous = None

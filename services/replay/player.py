@@ -68,8 +68,9 @@ class Lockstep:
 
     def before_frame(self, stopping: threading.Event) -> None:
         """Block until the previously released frame was acknowledged (or timed out)."""
-        if self.pending is not None and not self.acks.wait(self.pending, self.timeout_s, stopping):
-            if not stopping.is_set():
+        if self.pending is not None:
+            acked = self.acks.wait(self.pending, self.timeout_s, stopping)
+            if not acked and not stopping.is_set():
                 self.timeouts.append(self.pending)
         self.pending = None
 

@@ -43,8 +43,10 @@ class ReplaySettings(BaseModel):
     files: tuple[Path, ...] = Field(min_length=1, description="recording file(s), played in this order")
     rate: float = Field(default=1.0, ge=0, description="speed factor of the original timing (0 = no waiting)")
     lockstep: bool = Field(default=False, description="next frame only after the tracker answered the previous one")
-    lockstep_timeout_s: float = Field(default=5.0, gt=0, description="lockstep: give up waiting for an answer after this")
-    wait_subscribers_s: float = Field(default=10.0, ge=0, description="wait this long for subscribers before the first message")
+    lockstep_timeout_s: float = Field(
+        default=5.0, gt=0, description="lockstep: give up waiting for an answer after this")
+    wait_subscribers_s: float = Field(
+        default=10.0, ge=0, description="wait this long for subscribers before the first message")
     exclude_keys: tuple[str, ...] = Field(default=(), description="recorded keys not to replay")
 
 
@@ -93,7 +95,8 @@ def _wait_for_subscribers(bus: ZenohBus | MemoryBus, channels: dict[str, str], t
                 log.warning("no subscriber for %s after %.1f s; replaying anyway", key, timeout)
 
 
-def run_replay(bus: ZenohBus | MemoryBus, settings: ReplaySettings, stopping: threading.Event, counters: Counters) -> int:
+def run_replay(bus: ZenohBus | MemoryBus, settings: ReplaySettings, stopping: threading.Event,
+               counters: Counters) -> int:
     missing = [p for p in settings.files if not p.is_file()]
     if missing:
         log.error("recording not found: %s", ", ".join(str(p) for p in missing))

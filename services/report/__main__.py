@@ -22,7 +22,8 @@ log = logging.getLogger("humanfollow.report")
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="report", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser = argparse.ArgumentParser(prog="report", description=__doc__,
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("recordings", type=Path, nargs="+", help="MCAP recordings (from services.recorder)")
     parser.add_argument("--out", type=Path, required=True, help="report folder (a sub-folder per recording if several)")
     parser.add_argument("--map", help="simulator map name or YAML path to draw under the routes "

@@ -9,7 +9,7 @@ from pathlib import Path
 from services.pose.core import PoseCore, PoseSettings, Route, RoutePoint
 from services.pose.routemap import MapOutline, render_route_map
 from services.report.contact import annotate, contact_sheet, pick_stamps, write_png
-from services.report.metrics import Metrics, MetricSettings, compute_metrics
+from services.report.metrics import DEFAULT_METRIC_SETTINGS, Metrics, MetricSettings, compute_metrics
 from services.report.recording import Streams, load_frames, load_streams
 from services.report.table import markdown_table
 from shared.schemas import VelocityCommand
@@ -42,7 +42,8 @@ def routes(streams: Streams, settings: MetricSettings) -> tuple[list[RoutePoint]
         person = route.points
     else:
         core = PoseCore(PoseSettings(intrinsics=settings.intrinsics, mount=settings.mount, max_pose_age_s=1e9))
-        events = sorted([(p.stamp_ns, 0, p) for p in robot_poses] + [(t.msg.stamp_ns, 1, t.msg) for t in streams.tracks],
+        events = sorted([(p.stamp_ns, 0, p) for p in robot_poses]
+                        + [(t.msg.stamp_ns, 1, t.msg) for t in streams.tracks],
                         key=lambda e: (e[0], e[1]))
         for _, kind, message in events:
             if kind == 0:
@@ -78,8 +79,9 @@ def write_contact_sheet(recording: Path, streams: Streams, out: Path, count: int
     return write_png(out, contact_sheet(tiles)) if tiles else None
 
 
-def build_report(recording: Path, out_dir: Path, settings: MetricSettings = MetricSettings(),
-                 outline: MapOutline | None = None, scenario: str = "", robot_pose_keys: tuple[str, ...] = ()) -> Metrics:
+def build_report(recording: Path, out_dir: Path, settings: MetricSettings = DEFAULT_METRIC_SETTINGS,
+                 outline: MapOutline | None = None, scenario: str = "",
+                 robot_pose_keys: tuple[str, ...] = ()) -> Metrics:
     """Write ``out_dir``/{metrics.md, metrics.json, route_map.png, indicators.png, contact_sheet.png}."""
     out_dir.mkdir(parents=True, exist_ok=True)
     scenario = scenario or recording.stem
@@ -99,6 +101,7 @@ def build_report(recording: Path, out_dir: Path, settings: MetricSettings = Metr
         log.warning("report: no indicators plot (%s)", error)
     else:
         if streams.tracks:
-            plot_indicators([r.msg for r in streams.tracks], out_dir / "indicators.png", title=f"Indicators — {scenario}")
+            plot_indicators([r.msg for r in streams.tracks], out_dir / "indicators.png",
+                            title=f"Indicators — {scenario}")
     write_contact_sheet(recording, streams, out_dir / "contact_sheet.png")
     return metrics

@@ -41,9 +41,11 @@ def annotate(frame: RGBDFrame, track: TargetTrack | None, truth: GroundTruth | N
         cv2.circle(image, centre, 9 * scale, colour, -1)
         cv2.circle(image, centre, 9 * scale, (0, 0, 0), scale)
     tile = cv2.resize(image, (TILE_W, TILE_H), interpolation=cv2.INTER_AREA)
-    lines = [f"t={t_s:.1f}s" + (f"  PL={track.pl}  PSR={track.psr:.1f}/{track.psr_aver:.1f}" if track else "  no track")]
+    lines = [f"t={t_s:.1f}s"
+             + (f"  PL={track.pl}  PSR={track.psr:.1f}/{track.psr_aver:.1f}" if track else "  no track")]
     if track is not None:
-        lines.append(f"depth={track.depth_m:.2f}m" + (f"  cmd v={command.linear:.2f} w={command.angular:.2f}" if command else ""))
+        lines.append(f"depth={track.depth_m:.2f}m"
+                     + (f"  cmd v={command.linear:.2f} w={command.angular:.2f}" if command else ""))
     if command is not None:
         lines.append(command.reason)
     for i, text in enumerate(lines):

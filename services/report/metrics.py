@@ -36,14 +36,19 @@ class MetricSettings(BaseModel):
     model_config = ConfigDict(frozen=True, extra="forbid")
 
     follow_distance_m: float = Field(default=1.2, gt=0, description="the distance the controller keeps")
-    in_view_min_fraction: float = Field(default=0.3, ge=0, le=1, description="target in view: box in image and this share unoccluded")
-    vanished_below_fraction: float = Field(default=0.1, ge=0, le=1, description="target gone: less than this share visible")
+    in_view_min_fraction: float = Field(
+        default=0.3, ge=0, le=1, description="target in view: box in image and this share unoccluded")
+    vanished_below_fraction: float = Field(
+        default=0.1, ge=0, le=1, description="target gone: less than this share visible")
     min_absence_s: float = Field(default=0.5, gt=0, description="shorter out-of-view spells are not a disappearance")
     moving_eps: float = Field(default=1e-3, gt=0, description="|linear| or |angular| above this is commanding motion")
     person_radius_m: float = Field(default=0.75, gt=0, description="a tracked point this close to a person is on them")
     max_track_gap_s: float = Field(default=0.2, gt=0, description="a track counts for at most this long")
     intrinsics: CameraIntrinsics = Field(default_factory=kinect_intrinsics, description="camera model")
     mount: CameraMount = Field(default_factory=CameraMount, description="camera mount")
+
+
+DEFAULT_METRIC_SETTINGS = MetricSettings()
 
 
 class Metrics(BaseModel):
@@ -57,7 +62,8 @@ class Metrics(BaseModel):
     commands: int
     command_rate_hz: float
     max_command_gap_s: float | None = Field(description="longest silence on cmd_vel while ground truth flows")
-    distance_error_median_m: float | None = Field(description="|true robot-target distance - follow distance| while PL = 0")
+    distance_error_median_m: float | None = Field(
+        description="|true robot-target distance - follow distance| while PL = 0")
     distance_error_p95_m: float | None
     distance_bias_m: float | None = Field(description="mean signed error (positive: lagging behind)")
     target_in_view_share: float | None
@@ -138,14 +144,15 @@ def visibility_events(truth: Sequence[Received[GroundTruth]], settings: MetricSe
             seen_once = True
         elif absent_since is None:
             absent_since = item.log_ns
-    if absent_since is not None and seen_once and truth and truth[-1].log_ns - absent_since >= settings.min_absence_s * 1e9:
+    if (absent_since is not None and seen_once and truth
+            and truth[-1].log_ns - absent_since >= settings.min_absence_s * 1e9):
         vanished.append(absent_since)
     return vanished, returned
 
 
 def compute_metrics(truth: Sequence[Received[GroundTruth]], tracks: Sequence[Received[TargetTrack]],
                     commands: Sequence[Received[VelocityCommand]], frame_receipts: Sequence[tuple[int, int]],
-                    settings: MetricSettings = MetricSettings()) -> Metrics:
+                    settings: MetricSettings = DEFAULT_METRIC_SETTINGS) -> Metrics:
     """``frame_receipts`` are (capture stamp, receive time) pairs of the frames, both ns."""
     truth = sorted(truth, key=lambda r: r.log_ns)
     tracks = sorted(tracks, key=lambda r: r.log_ns)
@@ -173,7 +180,8 @@ def compute_metrics(truth: Sequence[Received[GroundTruth]], tracks: Sequence[Rec
             wrong[subject] += min(span, settings.max_track_gap_s)
 
     vanished, returned = visibility_events(truth, settings)
-    stops = tuple(next(((c.log_ns - t) / 1e9 for c in commands if c.log_ns >= t and not moving(c.msg, settings.moving_eps)), None)
+    stops = tuple(next(((c.log_ns - t) / 1e9 for c in commands
+                        if c.log_ns >= t and not moving(c.msg, settings.moving_eps)), None)
                   for t in vanished)
 
     def follows_target(c: Received[VelocityCommand]) -> bool:
@@ -210,5 +218,6 @@ def compute_metrics(truth: Sequence[Received[GroundTruth]], tracks: Sequence[Rec
         stop_after_vanish_s=stops, follow_after_return_s=follows,
         latency_median_ms=_percentile(latencies, 50), latency_p99_ms=_percentile(latencies, 99),
         latency_samples=len(latencies),
-        motion_latency_median_ms=_percentile(motion_latencies, 50), motion_latency_p99_ms=_percentile(motion_latencies, 99),
+        motion_latency_median_ms=_percentile(motion_latencies, 50),
+        motion_latency_p99_ms=_percentile(motion_latencies, 99),
     )

@@ -81,7 +81,8 @@ def main(argv: list[str] | None = None) -> int:
     (args.out / "results.md").write_text(text)
     (args.out / "results.json").write_text(json.dumps([
         {"tracker": s.tracker, "target": s.target, "frames": s.frames, "fps": s.fps, "cpu_fps": s.cpu_fps, "auc": s.auc,
-         "precision20": s.precision, "mean_iou": s.mean_iou, "cpu_frame_ms": s.track_ms, "cpu_training_frame_ms": s.train_ms}
+         "precision20": s.precision, "mean_iou": s.mean_iou, "cpu_frame_ms": s.track_ms,
+         "cpu_training_frame_ms": s.train_ms}
         for s in summaries], indent=2))
     success_plot(summaries, args.out / "success.png")
     print(text)

@@ -160,6 +160,10 @@ def jogging(args: argparse.Namespace) -> int:
 def stats(args: argparse.Namespace) -> int:
     args.out.mkdir(parents=True, exist_ok=True)
     out = sys.stdout
+
+    def q(a: np.ndarray, p: float) -> str:
+        return f"{np.percentile(a, p):.2f}" if a.size else "-"
+
     out.write("sequence   frames  ratio=PSR/PSR_Aver(before) on target: p1 p5 p50 | off target (IoU<0.5): "
               "n p50 p95 | occlusion frames\n")
     for folder in sorted(p for p in args.otb.iterdir() if (p / "img").is_dir()):
@@ -178,7 +182,6 @@ def stats(args: argparse.Namespace) -> int:
             if folder.name == "Jogging" and target == 1:
                 window = ratio[OCCLUSION[0] - 3:OCCLUSION[1] - 1]
                 occl = " ".join(f"{v:.2f}" for v in window)
-            q = (lambda a, p: f"{np.percentile(a, p):.2f}" if a.size else "-")
             out.write(f"{name:10s} {len(frames):6d}  {q(on, 1)} {q(on, 5)} {q(on, 50)} | {off.size} "
                       f"{q(off, 50)} {q(off, 95)} | {occl}\n")
             write_jsonl(args.out / f"{name}_default.jsonl", tracks)

@@ -56,7 +56,8 @@ def _xywh(box) -> tuple[float, float, float, float]:
     return (box.x, box.y, box.w, box.h)
 
 
-def run(path: Path, truth: dict[int, GroundTruth], settings: FollowingSettings) -> list[tuple[TargetTrack, GroundTruth]]:
+def run(path: Path, truth: dict[int, GroundTruth],
+        settings: FollowingSettings) -> list[tuple[TargetTrack, GroundTruth]]:
     """Stream the frames through a fresh pipeline; (track, truth) per frame from the first box on."""
     following = make_following(settings)
     pairs: list[tuple[TargetTrack, GroundTruth]] = []

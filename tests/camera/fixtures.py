@@ -76,7 +76,8 @@ def make_video(path: Path, frames: int = 12, fps: float = 15.0) -> Path:
 def frame_message(index: int, width: int = WIDTH, height: int = HEIGHT, with_depth: bool = True) -> RGBDFrame:
     intrinsics = CameraIntrinsics(fx=50.0, fy=50.0, cx=width / 2, cy=height / 2, width=width, height=height)
     return RGBDFrame(stamp_ns=1_000_000_000 + index * 33_000_000, seq=index, intrinsics=intrinsics,
-                     rgb=pattern(index, width, height), depth=depth_pattern(index, width, height) if with_depth else None)
+                     rgb=pattern(index, width, height),
+                     depth=depth_pattern(index, width, height) if with_depth else None)
 
 
 def make_recording(path: Path, frames: int, key: str, gap_ns: int = 33_000_000, **writer_options) -> list[bytes]:

@@ -51,7 +51,8 @@ def make_bag(path: Path, *, ros1: bool = False, storage: str = "sqlite3", frames
     if ros1:
         writer = Writer1(path)
     else:
-        writer = Writer2(path, version=9, storage_plugin=StoragePlugin.MCAP if storage == "mcap" else StoragePlugin.SQLITE3)
+        writer = Writer2(path, version=9,
+                         storage_plugin=StoragePlugin.MCAP if storage == "mcap" else StoragePlugin.SQLITE3)
     with writer:
         kw = {"typestore": store}
         colour = writer.add_connection("/camera/color/image_raw", "sensor_msgs/msg/Image", **kw)
@@ -64,12 +65,14 @@ def make_bag(path: Path, *, ros1: bool = False, storage: str = "sqlite3", frames
             stamp = base + index * 33_333_333
             rgb = pattern(index)
             pixels = rgb[:, :, ::-1] if colour_encoding == "bgr8" else rgb
-            writer.write(colour, stamp + 1000, serialize(_image(store, stamp, ros1, colour_encoding, np.ascontiguousarray(pixels), pad),
-                                                          "sensor_msgs/msg/Image"))
+            writer.write(colour, stamp + 1000,
+                         serialize(_image(store, stamp, ros1, colour_encoding, np.ascontiguousarray(pixels), pad),
+                                   "sensor_msgs/msg/Image"))
             if depth is not None:
                 mm = depth_pattern(index)
                 pixels = np.where(mm > 0, mm.astype(np.float32) / 1000.0, np.nan).astype(np.float32) \
                     if depth_encoding == "32FC1" else mm
                 writer.write(depth, stamp + depth_offset_ns + 1000,
-                             serialize(_image(store, stamp + depth_offset_ns, ros1, depth_encoding, pixels), "sensor_msgs/msg/Image"))
+                             serialize(_image(store, stamp + depth_offset_ns, ros1, depth_encoding, pixels),
+                                       "sensor_msgs/msg/Image"))
     return path

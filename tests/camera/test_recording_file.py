@@ -62,7 +62,8 @@ def test_rotation_by_size(tmp_path) -> None:
     payloads = make_recording(path, 9, KEYS.frames.key, max_bytes=40_000, chunk_size=4096)  # ~15 kB per frame
     files = list(tmp_path.glob("rec*.mcap"))
     assert path in files and rotated_path(path, 1) in files and len(files) >= 2
-    got = [m.payload for f in [path] + [rotated_path(path, n) for n in range(1, len(files))] for m in RecordingReader(f)]
+    got = [m.payload for f in [path] + [rotated_path(path, n) for n in range(1, len(files))]
+           for m in RecordingReader(f)]
     assert got == payloads
 
 

@@ -165,7 +165,8 @@ def judge_absences(streams: Streams) -> list[Verdict]:
             for w, c in streams.commands:
                 track = track_at.get(c.stamp_ns)
                 truth = truth_at.get(c.stamp_ns)
-                if w >= since and follows(c) and track is not None and truth is not None and track_on_target(track, truth):
+                if (w >= since and follows(c) and track is not None and truth is not None
+                        and track_on_target(track, truth)):
                     follow = w
                     break
         grace_end = absence.vanished_s + 0.5
@@ -214,7 +215,8 @@ def following_non_target(streams: Streams) -> WrongFollowing:
         if who is not None:
             total += 0.2 if nxt is None else min(nxt[0] - w, 0.2)
             if len(examples) < 5:
-                examples.append(f"sim {c.stamp_ns / 1e9:.2f} s: track {track.box} on {who}, command {c.linear:+.2f} m/s")
+                examples.append(f"sim {c.stamp_ns / 1e9:.2f} s: track {track.box} on {who}, "
+                                f"command {c.linear:+.2f} m/s")
     return WrongFollowing(total, tuple(examples))
 
 

@@ -65,7 +65,8 @@ def measure(scenario: str, pacing: str, open_loop: bool, workdir: Path, keep: Pa
                          for v in verdicts) or "none"
     reacquired = " / ".join(_fmt(reacquired_after_face(streams, v.absence)) for v in verdicts
                             if v.absence.face_back_s is not None) or "none"
-    return (f"| {scenario}{' (open loop)' if open_loop else ''} | {len(verdicts)} | {stops} | {reacquired} | {follows} | "
+    return (f"| {scenario}{' (open loop)' if open_loop else ''} | {len(verdicts)} | "
+            f"{stops} | {reacquired} | {follows} | "
             f"{_fmt(metrics.distance_error_median_m)} / {_fmt(metrics.distance_error_p95_m)} | "
             f"{_fmt(metrics.latency_median_ms, digits=0)} / {_fmt(metrics.latency_p99_ms, digits=0)} | "
             f"{_fmt(following_non_target(streams).seconds)} | {seen} |")

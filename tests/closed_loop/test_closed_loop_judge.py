@@ -30,7 +30,8 @@ DT = 1.0 / 30.0
 ROBOT = RobotPose(stamp_ns=0, seq=0, x=0.0, y=0.0, yaw=0.0, source="truth")
 
 
-def truth(i: int, target_visible: float, target_yaw: float = math.pi, other_at: tuple[float, float] | None = None) -> GroundTruth:
+def truth(i: int, target_visible: float, target_yaw: float = math.pi,
+          other_at: tuple[float, float] | None = None) -> GroundTruth:
     """Target 2 m ahead (facing the robot by default); optionally another person at ``other_at``."""
     people = [PersonState(person_id="target", x=2.0, y=0.0, yaw=target_yaw, is_target=True)]
     if other_at is not None:

@@ -118,7 +118,8 @@ def test_stops_on_vanishing_follows_on_return_never_the_distractor(
             f"{metrics.target_in_view_share:.0%} of the time), so this run cannot show the stop and the recovery")
     for v in judged_returns:
         if v.follow_after_return_s is None or v.follow_after_return_s > FOLLOW_AGAIN_WITHIN_S:
-            problems.append(f"not following again within {FOLLOW_AGAIN_WITHIN_S} s of the return with the face visible: {v}")
+            problems.append(f"not following again within {FOLLOW_AGAIN_WITHIN_S} s of the return "
+                            f"with the face visible: {v}")
         delay = reacquired_after_face(streams, v.absence)
         log.info("%s: Reacquired on the target %s s after the face was visible again", scenario, delay)
         if delay is None or delay > REACQUIRED_WITHIN_S:

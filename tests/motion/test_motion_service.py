@@ -21,10 +21,13 @@ def track(seq: int, stamp_s: float, depth: float = 3.0, pl: int = 0, u: float = 
                        psr=12.0, psr_aver=11.0, pl=pl, learned=pl == 0, latency_ms=15.0)  # type: ignore[arg-type]
 
 
+_DEFAULT_SETTINGS = MotionSettings()
+
+
 class Running:
     """run_motion on a MemoryBus in a background thread, with the commands collected."""
 
-    def __init__(self, settings: MotionSettings = MotionSettings()) -> None:
+    def __init__(self, settings: MotionSettings = _DEFAULT_SETTINGS) -> None:
         self.bus = MemoryBus()
         self.stopping = threading.Event()
         self.commands: list[tuple[float, VelocityCommand]] = []
@@ -137,11 +140,12 @@ def test_nan_depth_track_is_not_followed() -> None:
 def test_under_the_service_runtime_it_reports_health() -> None:
     bus = MemoryBus()
     health: list[Health] = []
-    with bus.subscribe(bus.keys.health("motion"), health.append):
-        with ServiceRuntime("motion", BusSettings(), bus=bus, handle_signals=False, health_period=0.1) as rt:
-            worker = threading.Thread(target=run_motion, args=(MotionCore(MotionSettings()), rt.bus, rt.stopping, rt.counters))
-            worker.start()
-            time.sleep(0.35)
-            rt.stopping.set()
-            worker.join(2.0)
+    with bus.subscribe(bus.keys.health("motion"), health.append), \
+            ServiceRuntime("motion", BusSettings(), bus=bus, handle_signals=False, health_period=0.1) as rt:
+        worker = threading.Thread(target=run_motion,
+                                  args=(MotionCore(MotionSettings()), rt.bus, rt.stopping, rt.counters))
+        worker.start()
+        time.sleep(0.35)
+        rt.stopping.set()
+        worker.join(2.0)
     assert any(h.frames_out > 0 for h in health)

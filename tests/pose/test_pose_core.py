@@ -116,7 +116,8 @@ def test_person_route_skips_one_frame_depth_jumps() -> None:
 def test_route_map_png_is_written(tmp_path: Path) -> None:
     robot = [RoutePoint(int(i * 1e8), 0.1 * i, 0.02 * i, 0.2) for i in range(60)]
     person = [RoutePoint(int(i * 1e8), 0.1 * i + 1.2, 0.02 * i + 0.2) for i in range(60) if not 20 <= i < 35]
-    outline = MapOutline(walls=(((-1, -1), (8, -1)), ((8, -1), (8, 3))), obstacles=(((3, 2), (4, 2), (4, 2.5)),), name="t")
+    outline = MapOutline(walls=(((-1, -1), (8, -1)), ((8, -1), (8, 3))),
+                         obstacles=(((3, 2), (4, 2), (4, 2.5)),), name="t")
     out = render_route_map(robot, person, tmp_path / "r" / "route_map.png", outline)
     image = __import__("matplotlib.image", fromlist=["imread"]).imread(out)
     assert image.shape[0] > 300 and image.shape[1] > 300
@@ -172,7 +173,8 @@ def test_outline_from_the_simulator_map_format(tmp_path: Path) -> None:
     from services.pose.mapfile import load_outline
 
     path = tmp_path / "m.yaml"
-    path.write_text("name: test\nwalls:\n  - {start: [0, 0], end: [4, 0]}\n  - {start: [0, 0], end: [0, 3], base_m: 2.0}\n"
+    path.write_text("name: test\nwalls:\n  - {start: [0, 0], end: [4, 0]}\n"
+                    "  - {start: [0, 0], end: [0, 3], base_m: 2.0}\n"
                     "pillars:\n  - {at: [1, 1], radius_m: 0.2}\nboxes:\n  - {at: [3, 2], size_m: [1, 0.5, 0.7]}\n")
     outline = load_outline(path)
     assert outline.walls == (((0.0, 0.0), (4.0, 0.0)),) and len(outline.obstacles) == 2 and outline.name == "test"

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import contextlib
+
 import numpy as np
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
@@ -22,10 +24,8 @@ VALID = [
 
 
 def _decode_only_typed_error(payload: bytes) -> None:
-    try:
+    with contextlib.suppress(DecodeError):
         decode(payload, max_bytes=1 << 20)
-    except DecodeError:
-        pass
 
 
 @settings(max_examples=400, deadline=None, suppress_health_check=[HealthCheck.too_slow])

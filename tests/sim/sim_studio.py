@@ -53,7 +53,8 @@ class Studio:
         dresser = self.other if lookalike_as_target else self.target
         people = [PersonToDraw(0, body_parts(state, dresser), True)]
         for i, (x, y, yaw) in enumerate(others, start=1):
-            people.append(PersonToDraw(i, body_parts(BodyState(x, y, math.radians(yaw), 0.0, 0.0, 0.0), self.other), False))
+            people.append(PersonToDraw(i, body_parts(BodyState(x, y, math.radians(yaw), 0.0, 0.0, 0.0), self.other),
+                                       False))
         buf, view = self.renderer.render(robot[0], robot[1], math.radians(robot[2]), people)
         chest = np.array([target_xy[0], target_xy[1], 1.25 * (1.0 - 0.35 * squat)])
         box, visible, distance, _ = target_truth(view, buf, people[0].parts, 0, chest)

@@ -46,7 +46,8 @@ def test_closed_loop_velocity_commands_move_the_robot_and_garbage_is_rejected() 
 
     def drive(frame: RGBDFrame) -> None:   # a controller answering every frame
         bus.put_raw(bus.keys.cmd_vel.key, b"\x00not msgpack")
-        commands.put(VelocityCommand(stamp_ns=frame.stamp_ns, seq=frame.seq, linear=0.5, angular=0.0, reason="following"))
+        commands.put(VelocityCommand(stamp_ns=frame.stamp_ns, seq=frame.seq, linear=0.5, angular=0.0,
+                                     reason="following"))
 
     with bus.subscribe(bus.keys.frames, drive):
         settings = SimServiceSettings(scenario="turn_and_fast", pacing="fast", duration_s=2.0)
@@ -107,7 +108,8 @@ def test_lockstep_goes_on_after_timeout_and_stop_event_ends_run() -> None:
 def test_contact_sheet_and_video_are_written(tmp_path) -> None:
     bus = MemoryBus()
     sheet, video = tmp_path / "sheet.png", tmp_path / "run.mp4"
-    settings = SimServiceSettings(scenario="distractor", pacing="fast", duration_s=1.1, contact_sheet=sheet, video=video)
+    settings = SimServiceSettings(scenario="distractor", pacing="fast", duration_s=1.1, contact_sheet=sheet,
+                                  video=video)
     run(bus, settings, threading.Event())
     import cv2
 

@@ -32,7 +32,8 @@ class Target:
 
 def read_truth(path: Path) -> np.ndarray:
     """OTB ground truth: one 1-based ``x,y,w,h`` line a frame -> 0-based (N, 4) float array."""
-    rows = [[float(v) for v in re.split(r"[,\s]+", line.strip())] for line in path.read_text().splitlines() if line.strip()]
+    rows = [[float(v) for v in re.split(r"[,\s]+", line.strip())]
+            for line in path.read_text().splitlines() if line.strip()]
     truth = np.array(rows, dtype=np.float64)
     truth[:, :2] -= 1.0
     return truth

@@ -68,8 +68,9 @@ def markdown_table(summaries: list[Summary]) -> str:
 
 def frame_time_table(runs: list[RunResult]) -> str:
     """Per-frame time distribution over all targets (CPU and wall): plain vs training frames."""
-    lines = ["| tracker: frames | count | CPU median ms | CPU p95 ms | CPU max ms | wall median ms | wall p95 ms | wall max ms |",
-             "|---|---:|---:|---:|---:|---:|---:|---:|"]
+    header = ("| tracker: frames | count | CPU median ms | CPU p95 ms | CPU max ms | "
+              "wall median ms | wall p95 ms | wall max ms |")
+    lines = [header, "|---|---:|---:|---:|---:|---:|---:|---:|"]
     for tracker in dict.fromkeys(r.tracker for r in runs):
         mine = [r for r in runs if r.tracker == tracker]
         cpu = np.concatenate([r.frame_cpu_seconds for r in mine])

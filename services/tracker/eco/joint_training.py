@@ -72,7 +72,8 @@ def joint_training(x_blocks: list[np.ndarray], projections: list[np.ndarray], la
     proj_diag = [np.full(p.shape, settings.precond_proj_param
                          * (float(np.sum(w[:, :, 0] * np.abs(y) ** 2)) / total_dims + reg_p), dtype=np.complex128)
                  for p, w, y in zip(projections, band_weights, labels)]
-    inner_weights = np.concatenate([layout.entry_weights.ravel()] + [np.ones(int(np.prod(p.shape))) for p in projections])
+    inner_weights = np.concatenate([layout.entry_weights.ravel()]
+                                   + [np.ones(int(np.prod(p.shape))) for p in projections])
     inner = weighted_inner(inner_weights)
     iterations = math.ceil(settings.init_cg_iterations / settings.init_gauss_newton_iterations)
     for _ in range(settings.init_gauss_newton_iterations):

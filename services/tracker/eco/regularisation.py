@@ -16,7 +16,8 @@ from .layout import FrequencyLayout
 from .settings import EcoSettings
 
 
-def regularisation_filter(support: tuple[float, float], target_size: tuple[float, float], settings: EcoSettings) -> np.ndarray:
+def regularisation_filter(support: tuple[float, float], target_size: tuple[float, float],
+                          settings: EcoSettings) -> np.ndarray:
     """Real, symmetric Fourier taps of the regularisation window (rows, cols odd).
 
     ``support`` is the sample support (pixels of the resampled patch), ``target_size`` the

@@ -57,7 +57,8 @@ class ScaleFilter:
     def samples(self, image: np.ndarray, centre: tuple[float, float], base_size: tuple[float, float],
                 scale: float) -> np.ndarray:
         """(d, n) fHOG columns of the target region at every filter scale (sub-pixel exact boxes)."""
-        patches = np.empty((len(self.size_factors), *self.model_size, image.shape[2] if image.ndim == 3 else 1), np.uint8)
+        patches = np.empty((len(self.size_factors), *self.model_size, image.shape[2] if image.ndim == 3 else 1),
+                           np.uint8)
         for k, factor in enumerate(self.size_factors):
             size = (max(base_size[0] * scale * factor, 2.0), max(base_size[1] * scale * factor, 2.0))
             patches[k] = warp_patch(image, centre, size, self.model_size).reshape(patches.shape[1:])

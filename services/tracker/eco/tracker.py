@@ -97,9 +97,11 @@ class EcoTracker:
         self.layout = FrequencyLayout(self.extractor.block_sizes, self.extractor.projected_channels)
         self.interpolation = [interpolation_coefficients(ny, nx, s.interpolation_bicubic_a)[:, :, None]
                               for ny, nx in self.extractor.block_sizes]
-        sigma = math.sqrt(math.floor(self.base_target_size[0]) * math.floor(self.base_target_size[1])) * s.output_sigma_factor
+        sigma = (math.sqrt(math.floor(self.base_target_size[0]) * math.floor(self.base_target_size[1]))
+                 * s.output_sigma_factor)
         self.label = gaussian_label(self.layout.ny, self.layout.nx, (sigma, sigma), (self.support, self.support))
-        self.reg = RegularisationOperator(regularisation_filter((self.support,) * 2, self.base_target_size, s), self.layout)
+        self.reg = RegularisationOperator(regularisation_filter((self.support,) * 2, self.base_target_size, s),
+                                          self.layout)
         self.finder = PeakFinder(self.layout.ny, self.layout.nx, s.newton_iterations)
         self.trainer = FilterTrainer(self.layout, self.reg, self.label, s)
         self.space = SampleSpace(self.layout, s.num_samples, s.learning_rate)
@@ -107,7 +109,8 @@ class EcoTracker:
         step = s.scale_step
         self.min_scale = step ** math.ceil(math.log(5.0 / self.support) / math.log(step))
         self.max_scale = step ** math.floor(
-            math.log(min(image.shape[0] / self.base_target_size[0], image.shape[1] / self.base_target_size[1])) / math.log(step))
+            math.log(min(image.shape[0] / self.base_target_size[0], image.shape[1] / self.base_target_size[1]))
+            / math.log(step))
         self.max_scale = max(self.max_scale, self.scale)
 
         blocks, centre, pixel_scale = self._features(image, self.position, self.scale)
@@ -117,7 +120,8 @@ class EcoTracker:
         offset = ((self.position[0] - centre[0]) / period, (self.position[1] - centre[1]) / period)
         raw_spectra = [self._spectrum(b, i) * shift_phase(ny, nx, offset)[:, :, None]
                        for i, (b, (ny, nx)) in enumerate(zip(blocks, self.extractor.block_sizes))]
-        self.filters, self.projections = joint_training(raw_spectra, self.projections, self.layout, self.reg, self.label, s)
+        self.filters, self.projections = joint_training(raw_spectra, self.projections, self.layout, self.reg,
+                                                        self.label, s)
         sample = self.layout.assemble([project(x, p) for x, p in zip(raw_spectra, self.projections)])
         self.space.update(sample)
         self.sample_energy = np.abs(sample) ** 2
