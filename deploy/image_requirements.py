@@ -16,7 +16,7 @@ from pathlib import Path
 
 def requirements(pyproject: Path, extras: Sequence[str]) -> list[str]:
     project = tomllib.loads(pyproject.read_text(encoding="utf-8"))["project"]
-    optional = project.get("optional-dependencies", {})
+    optional = project["optional-dependencies"] if "optional-dependencies" in project else {}
     unknown = [extra for extra in extras if extra not in optional]
     if unknown:
         raise SystemExit(f"unknown extras {', '.join(unknown)}; pyproject.toml has: {', '.join(optional)}")

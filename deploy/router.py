@@ -73,7 +73,7 @@ def listen_endpoints(config: zenoh.Config) -> list[str]:
     """The endpoints the router will listen on, as configured (for the start-up log line)."""
     endpoints = json.loads(config.get_json("listen/endpoints"))
     if isinstance(endpoints, dict):  # per-mode form: {router: [...], peer: [...]}
-        endpoints = endpoints.get("router", [])
+        endpoints = endpoints["router"] if "router" in endpoints else []
     return [str(endpoint) for endpoint in endpoints]
 
 
