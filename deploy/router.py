@@ -22,12 +22,15 @@ import logging
 import os
 import signal
 import threading
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 from types import FrameType
+from typing import Literal
 
 import zenoh
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import BaseModel, ConfigDict, Field, ValidationError
+
+from shared.settings import LOG_LEVEL_ENV
 
 LOG = logging.getLogger("router")
 
@@ -48,7 +51,8 @@ class RouterSettings(BaseModel):
     listen: tuple[str, ...] = Field(
         (), description="endpoints to listen on; when given they replace listen.endpoints of the file"
     )
-    log_level: str = Field("INFO", description="Python logging level of this process")
+    log_level: Literal["DEBUG", "INFO", "WARNING", "ERROR"] = Field(
+        "INFO", description="Python logging level of this process")
 
 
 class RouterConfigError(ValueError):
@@ -115,18 +119,26 @@ def _install_stop_handlers(stop: threading.Event) -> None:
     signal.signal(signal.SIGINT, handle)
 
 
-def parse_settings(argv: Sequence[str] | None) -> RouterSettings:
+def parse_settings(argv: Sequence[str] | None, env: Mapping[str, str] | None = None) -> RouterSettings:
+    """Flags first, then the services' ``HF_LOG_LEVEL`` for the level, then defaults."""
+    env = os.environ if env is None else env
     parser = argparse.ArgumentParser(prog="router", description=__doc__.split("\n\n")[0])
     parser.add_argument("--config", type=Path, default=DEFAULT_CONFIG,
                         help=f"Zenoh json5 config file (default: {DEFAULT_CONFIG})")
     parser.add_argument("--listen", nargs="+", default=[], metavar="ENDPOINT",
                         help="listen on these endpoints instead of the file's, e.g. tcp/0.0.0.0:7447")
-    parser.add_argument("--log-level", default=os.environ.get("HF_LOG_LEVEL", "INFO"),
-                        choices=["DEBUG", "INFO", "WARNING", "ERROR"], type=str.upper,
-                        help="logging level [HF_LOG_LEVEL] (default INFO)")
+    parser.add_argument("--log-level", choices=["DEBUG", "INFO", "WARNING", "ERROR"], type=str.upper,
+                        help=f"logging level [{LOG_LEVEL_ENV}] (default INFO)")
     args = parser.parse_args(argv)
-    return RouterSettings(config_file=args.config, listen=tuple(args.listen),
-                          log_level=args.log_level)
+    values: dict[str, object] = {"config_file": args.config, "listen": tuple(args.listen)}
+    if args.log_level is not None:
+        values["log_level"] = args.log_level
+    elif LOG_LEVEL_ENV in env:
+        values["log_level"] = env[LOG_LEVEL_ENV].strip().upper()
+    try:
+        return RouterSettings.model_validate(values)
+    except ValidationError as error:
+        parser.error(f"{LOG_LEVEL_ENV}: {error.errors(include_url=False)[0]['msg']}")
 
 
 def main(argv: Sequence[str] | None = None) -> int:

@@ -35,6 +35,9 @@ class BusSettings(BaseModel):
     log_level: str = Field(default="INFO", description="Python logging level")
 
 
+LOG_LEVEL_ENV = "HF_LOG_LEVEL"
+"""Also read by the router (``deploy.router``), which has no bus flags of its own."""
+
 _ENV = {
     "robot_id": "HF_ROBOT_ID",
     "mode": "HF_ZENOH_MODE",
@@ -42,7 +45,7 @@ _ENV = {
     "connect": "HF_ZENOH_CONNECT",
     "zenoh_config": "HF_ZENOH_CONFIG",
     "multicast_scouting": "HF_ZENOH_MULTICAST",
-    "log_level": "HF_LOG_LEVEL",
+    "log_level": LOG_LEVEL_ENV,
 }
 
 
