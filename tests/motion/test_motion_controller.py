@@ -8,13 +8,10 @@ import pytest
 
 from services.motion.controller import ControllerSettings, FollowController, Observation
 from services.motion.geometry import PlanarPoint
+from tests.motion.scripted import base_response, obs
 
 DT = 0.05
 S = ControllerSettings()
-
-
-def obs(t: float, x: float, y: float = 0.0, pl: int = 0, track_id: int = 1) -> Observation:
-    return Observation(int(round(t * 1e9)), t, pl, track_id, PlanarPoint(x, y))  # type: ignore[arg-type]
 
 
 def follow_for(ctrl: FollowController, seconds: float, x: float, y: float = 0.0, t0: float = 0.0):
@@ -105,7 +102,7 @@ def test_a_person_stopping_dead_is_not_run_into() -> None:
         person += (1.1 if t < 6.0 else 0.0) * DT
         ctrl.observe(obs(t, person - robot))
         target = ctrl.step(t).linear
-        base_v += max(-S.linear_decel_mps2 * DT, min(S.linear_accel_mps2 * DT, target - base_v))
+        base_v = base_response(base_v, target, S.linear_accel_mps2, S.linear_decel_mps2, DT)
         robot += base_v * DT
         gaps.append(person - robot)
     assert min(gaps) >= S.min_distance_m - 0.02
@@ -237,7 +234,7 @@ def test_far_person_is_approached_faster_than_a_pure_p_law_and_still_without_ove
             t += DT
             ctrl.observe(obs(t, 2.2 - robot))
             target = ctrl.step(t).linear
-            base_v += max(-settings.linear_decel_mps2 * DT, min(settings.linear_accel_mps2 * DT, target - base_v))
+            base_v = base_response(base_v, target, settings.linear_accel_mps2, settings.linear_decel_mps2, DT)
             robot += base_v * DT
             gaps.append(2.2 - robot)
         return gaps
@@ -262,7 +259,7 @@ def closest_after_a_dead_stop(settings: ControllerSettings, speed: float = 1.2) 
         person += (speed if t < 8.0 else 0.0) * DT
         ctrl.observe(obs(t, person - robot))
         target = ctrl.step(t).linear
-        base_v += max(-settings.linear_decel_mps2 * DT, min(settings.linear_accel_mps2 * DT, target - base_v))
+        base_v = base_response(base_v, target, settings.linear_accel_mps2, settings.linear_decel_mps2, DT)
         robot += base_v * DT
         if t > 8.0:
             closest = min(closest, person - robot)

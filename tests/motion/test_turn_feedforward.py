@@ -7,9 +7,10 @@ import math
 import pytest
 from pydantic import ValidationError
 
-from services.motion.controller import ControllerSettings, FollowController, Observation
+from services.motion.controller import ControllerSettings, FollowController
 from services.motion.estimators import PersonMotion
 from services.motion.geometry import PlanarPoint
+from tests.motion.scripted import base_response, obs
 
 DT = 1.0 / 30.0
 HALF_FOV_RAD = math.atan(320.0 / 575.0)  # the simulated camera's half field of view, 29 degrees
@@ -21,17 +22,13 @@ def bearing_estimator(tau_s: float) -> PersonMotion:
                         radial_fall_tau_s=S.feedforward_fall_tau_s, bearing_tau_s=tau_s)
 
 
-def obs_at(t: float, point: PlanarPoint, track_id: int = 1) -> Observation:
-    return Observation(int(round(t * 1e9)), t, 0, track_id, point)  # type: ignore[arg-type]
-
-
 def test_bearing_rate_of_a_crossing_person_is_her_angular_speed() -> None:
     """Seen from a standing robot, a person crossing at 1 m/s, 1 m ahead, turns at 1 rad/s as
     she passes straight ahead."""
     estimator = bearing_estimator(0.05)
     for k in range(46):  # t from -1 s to +0.5 s
         t = -1.0 + k * DT
-        estimator.update(obs_at(t, PlanarPoint(1.0, 1.0 * t)), robot_linear=0.0, robot_angular=0.0)
+        estimator.update(obs(t, 1.0, 1.0 * t), robot_linear=0.0, robot_angular=0.0)
         if abs(t) < 1e-9:
             at_crossing = estimator.bearing_rate
     assert at_crossing == pytest.approx(1.0, abs=0.05)
@@ -44,18 +41,18 @@ def test_a_turning_robot_does_not_see_a_standing_person_turn() -> None:
     for k in range(30):
         yaw += 1.2 * DT
         here = PlanarPoint(2.0 * math.cos(-yaw), 2.0 * math.sin(-yaw))  # fixed in the world
-        estimator.update(obs_at(k * DT, here), robot_linear=0.0, robot_angular=1.2)
+        estimator.update(obs(k * DT, here.x, here.y), robot_linear=0.0, robot_angular=1.2)
     assert abs(estimator.bearing_rate) < 1e-6
 
 
 def test_bearing_rate_restarts_on_a_new_track_and_ignores_jumps() -> None:
     estimator = bearing_estimator(0.05)
     for k in range(10):
-        estimator.update(obs_at(k * DT, PlanarPoint(1.0, 0.05 * k)), 0.0, 0.0)
+        estimator.update(obs(k * DT, 1.0, 0.05 * k), 0.0, 0.0)
     assert estimator.bearing_rate > 1.0
-    estimator.update(obs_at(10 * DT, PlanarPoint(1.0, 0.5), track_id=2), 0.0, 0.0)
+    estimator.update(obs(10 * DT, 1.0, 0.5, track_id=2), 0.0, 0.0)
     assert estimator.bearing_rate == 0.0
-    estimator.update(obs_at(11 * DT, PlanarPoint(1.0, -0.5), track_id=2), 0.0, 0.0)  # 0.93 rad in 33 ms
+    estimator.update(obs(11 * DT, 1.0, -0.5, track_id=2), 0.0, 0.0)  # 0.93 rad in 33 ms
     assert estimator.bearing_rate == 0.0
 
 
@@ -64,7 +61,7 @@ def with_rate(rate: float) -> FollowController:
     ctrl = FollowController(S)
     for k in range(60):
         bearing = -0.5 + rate * k * DT
-        ctrl.observe(obs_at(k * DT, PlanarPoint(1.2 * math.cos(bearing), 1.2 * math.sin(bearing))))
+        ctrl.observe(obs(k * DT, 1.2 * math.cos(bearing), 1.2 * math.sin(bearing)))
     return ctrl
 
 
@@ -96,10 +93,10 @@ def bearing_after_circling(settings: ControllerSettings, speed: float = 1.7, rad
     for k in range(1, int(round(seconds / DT)) + 1):
         t = k * DT
         bearing = speed / radius * t - yaw
-        ctrl.observe(obs_at(t, PlanarPoint(radius * math.cos(bearing), radius * math.sin(bearing))))
+        ctrl.observe(obs(t, radius * math.cos(bearing), radius * math.sin(bearing)))
         pending.append(ctrl.step(t).angular)
         want = pending.pop(0)
-        turn += max(-settings.angular_accel_rps2 * DT, min(settings.angular_accel_rps2 * DT, want - turn))
+        turn = base_response(turn, want, settings.angular_accel_rps2, settings.angular_accel_rps2, DT)
         yaw += turn * DT
     return abs(bearing)
 
