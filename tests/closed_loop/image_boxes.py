@@ -13,7 +13,7 @@ import math
 import numpy as np
 
 from services.motion.geometry import CameraMount, PlanarPoint, base_to_camera, kinect_intrinsics, map_to_robot, project
-from services.report.metrics import MetricSettings, track_subject
+from services.report.metrics import DEFAULT_METRIC_SETTINGS, track_subject
 from shared.schemas import Box, GroundTruth, PersonState, TargetTrack
 
 PERSON_HALF_WIDTH_M = 0.22
@@ -69,7 +69,7 @@ def track_on_other_person(track: TargetTrack, truth: GroundTruth) -> str | None:
     """The id of the non-target person the track lies mostly on, or None."""
     if truth.robot is None:
         return None
-    on_target = truth.target_box is not None and covered_share(track.box, truth.target_box) >= 0.5
+    mostly_on_target = truth.target_box is not None and covered_share(track.box, truth.target_box) >= 0.5
     r = truth.robot
     for person in truth.people:
         if person.is_target:
@@ -79,8 +79,8 @@ def track_on_other_person(track: TargetTrack, truth: GroundTruth) -> str | None:
             continue
         box, depth = projected
         depth_agrees = track.depth_m <= 0 or abs(track.depth_m - depth) <= DEPTH_AGREEMENT_M
-        if not on_target and covered_share(track.box, box) >= 0.5 and depth_agrees:
+        if not mostly_on_target and covered_share(track.box, box) >= 0.5 and depth_agrees:
             return person.person_id
-    if not track_on_target(track, truth) and track_subject(track, truth, MetricSettings()) == "other":
+    if not track_on_target(track, truth) and track_subject(track, truth, DEFAULT_METRIC_SETTINGS) == "other":
         return "someone (back-projection)"
     return None
