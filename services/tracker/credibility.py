@@ -21,6 +21,11 @@ current frame: once a frame after the reference has shown a jump (or, on a low f
 depth), the suspicion holds until a credible frame refreshes the reference. A box that slides off the target
 shows the jump on the frame the occluder covers it and then, on the occluder, a depth that changes
 smoothly again. A reference older than ``t_lost_s`` cannot vouch for any depth either.
+
+Beyond the paper, a valid depth that stays jumped for ``k_jump`` frames in a row gives PL 1 whatever
+the PSR: a person cannot be there, so the box is on another surface. A look-alike or a textured
+background can keep the PSR from ever falling low, and the paper's rule (low PSR *and* a jump) then
+never fires (docs/credibility.md, finding 7). A jumped depth never becomes the reference while PL = 0.
 """
 
 from __future__ import annotations
@@ -66,6 +71,11 @@ class CredibilitySettings(BaseModel):
     depth_jump_m: float = Field(
         default=0.5, gt=0.0,
         description="|depth - last credible depth| above this is a sharp change (PL 0 -> 1)",
+    )
+    k_jump: int = Field(
+        default=3, ge=1,
+        description="consecutive frames with a valid depth outside the walking allowance of the last "
+        "credible one that give PL 0 -> 1 whatever the PSR (the box is on another surface)",
     )
     target_speed_mps: float = Field(
         default=1.5, ge=0.0,
@@ -146,6 +156,9 @@ class Assessment(BaseModel):
     low: bool = Field(description="PSR < PSR_Aver*w_min (average before this frame)")
     high: bool = Field(description="PSR > PSR_Aver*w_max (average before this frame)")
     depth_suspect: bool = Field(description="depth invalid or jumped (always True without depth)")
+    depth_jumped: bool = Field(
+        default=False, description="a valid depth outside the walking allowance of the last credible one"
+    )
     previous_pl: PL = Field(description="PL before this frame")
 
     @property
@@ -172,9 +185,7 @@ class Credibility:
         self._ref_stamp_s = 0.0
         self._agreed_stamp_s = 0.0
         self._jumped_since_ref = False
-        self._adopted_jump_s = -math.inf
-        self._jump_candidate_m: float | None = None
-        self._jump_confirmations = 0
+        self._jump_run = 0
 
     @property
     def reference_depth_m(self) -> float | None:
@@ -215,26 +226,6 @@ class Credibility:
         self._ref_depth_m, self._ref_stamp_s = depth_m, stamp_s
         self._agreed_stamp_s = stamp_s
         self._jumped_since_ref = False
-        self._forget_jump()
-
-    def _forget_jump(self) -> None:
-        """Drop the jumped depth being confirmed (the run of agreeing high frames broke)."""
-        self._jump_candidate_m, self._jump_confirmations = None, 0
-
-    def _confirm_jump(self, depth_m: float, high: bool) -> bool:
-        """Count one more high-credibility frame at a jumped depth; True once ``k_recover``
-        consecutive ones agree on it (within ``depth_jump_m`` of the first).
-
-        A single high frame is not enough: an occluder sliding over the box can leave the PSR
-        above PSR_Aver*w_max for a frame before it collapses (closed loop, short_disappearance).
-        """
-        if not high:
-            self._forget_jump()
-            return False
-        if self._jump_candidate_m is None or abs(depth_m - self._jump_candidate_m) > self.settings.depth_jump_m:
-            self._jump_candidate_m, self._jump_confirmations = depth_m, 0
-        self._jump_confirmations += 1
-        return self._jump_confirmations >= self.settings.k_recover
 
     def update(self, psr_value: float, depth_m: float | None, stamp_s: float) -> Assessment:
         """Fold in one frame: its PSR, target depth (m, -1 invalid, None no depth) and time (s)."""
@@ -244,6 +235,7 @@ class Credibility:
         low = not warming and psr_value < self.psr_aver * s.w_min
         high = not warming and psr_value > self.psr_aver * s.w_max
         suspect = self._depth_suspect(depth_m, stamp_s)
+        jumped = depth_m is not None and _valid(depth_m) and not self._depth_agrees(depth_m, stamp_s)
         if depth_m is not None and suspect and (low or _valid(depth_m)):
             # an invalid depth on a frame whose PSR is fine (person beyond the range) is no event;
             # if it lasts, the reference goes stale and the stale rule takes over
@@ -256,37 +248,28 @@ class Credibility:
 
         if self.pl == 0:
             self._low_run = self._low_run + 1 if low else 0
-            recent_jump = stamp_s - self._adopted_jump_s <= s.t_lost_s
-            if self._low_run >= s.k_low and (suspect or self._jumped_since_ref or recent_jump):
+            self._jump_run = self._jump_run + 1 if jumped and not warming else 0
+            paper_rule = self._low_run >= s.k_low and (suspect or self._jumped_since_ref)
+            if paper_rule or self._jump_run >= s.k_jump:
                 self.pl = 1
                 self._lost_since_s = stamp_s
                 self._high_run = 0
-            elif not low and depth_m is not None and _valid(depth_m):
-                # A jump becomes the new reference only after k_recover consecutive high-credibility
-                # frames agree on it: an occluder that covers the box before the PSR has dropped
-                # must not become "the target".
-                if warming or not suspect:
-                    self._set_reference(depth_m, stamp_s)
-                elif self._confirm_jump(depth_m, high):
-                    self._set_reference(depth_m, stamp_s)
-                    # the box changed surface: a PSR collapse soon after is an occluder's doing
-                    self._adopted_jump_s = stamp_s
-            else:
-                self._forget_jump()
+            elif not low and depth_m is not None and _valid(depth_m) and (warming or not suspect):
+                self._set_reference(depth_m, stamp_s)
         else:
             agrees = self._depth_agrees(depth_m, stamp_s)
             may_recover = self.pl == 1 or s.recover_from_lost_on_psr
             self._high_run = self._high_run + 1 if high and agrees and may_recover else 0
             if self._high_run >= s.k_recover:
                 self.pl = 0
-                self._low_run = 0
+                self._low_run = self._jump_run = 0
                 if depth_m is not None and _valid(depth_m):
                     self._set_reference(depth_m, stamp_s)
             elif self.pl == 1 and stamp_s - self._lost_since_s > s.t_lost_s:
                 self.pl = 2
         return Assessment(
             psr=psr_value, psr_aver=self.psr_aver, pl=self.pl, low=low, high=high,
-            depth_suspect=suspect, previous_pl=previous,
+            depth_suspect=suspect, depth_jumped=jumped, previous_pl=previous,
         )
 
 

@@ -160,7 +160,8 @@ class Following:
         box = tuple(float(v) for v in result.box)
         depth_m = self._depth(box, depth, depth_scale)  # type: ignore[arg-type]
         assessment = self.credibility.update(psr(result.response), depth_m, stamp_s)
-        credible = assessment.pl == 0 and (self.settings.learn_on_low_psr or not assessment.low)
+        credible = (assessment.pl == 0 and not assessment.depth_jumped
+                    and (self.settings.learn_on_low_psr or not assessment.low))
         learn = credible or not self.settings.high_confidence_update
         if learn:
             self._tracker.learn()

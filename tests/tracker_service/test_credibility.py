@@ -60,9 +60,17 @@ def test_low_psr_with_invalid_depth_gives_pl1() -> None:
     assert run(cred, [(4.0, 2.0), (4.0, -1.0)]) == [0, 1]
 
 
-def test_depth_jump_alone_stays_credible() -> None:
+def test_a_one_frame_depth_glitch_stays_credible() -> None:
     cred = warmed(depth=2.0)
-    assert run(cred, [(10.0, 3.5)] * 4) == [0] * 4
+    assert run(cred, [(10.0, 3.5), (10.0, 2.0)] * 3) == [0] * 6
+
+
+def test_a_sustained_depth_jump_gives_pl1_whatever_the_psr() -> None:
+    """Finding 7: a look-alike or a textured background keeps the PSR high, but the person cannot
+    be 1.5 m away from where they were a frame ago."""
+    cred = warmed(depth=2.0)
+    assert run(cred, [(10.0, 3.5)] * 4) == [0, 0, 1, 1]
+    assert cred.reference_depth_m == pytest.approx(2.0)
 
 
 def test_pl1_to_pl2_after_t_lost_seconds() -> None:
@@ -151,30 +159,28 @@ def test_assessment_reports_transition() -> None:
 def test_occluder_arriving_before_psr_drops_is_still_a_jump() -> None:
     """Depth jumps to the occluder while PSR is only middling: not the new reference."""
     cred = warmed(depth=2.0)
-    assert run(cred, [(7.0, 1.2), (7.0, 1.2), (4.0, 1.2), (4.0, 1.2)], t0=0.3) == [0, 0, 0, 1]
+    assert run(cred, [(7.0, 1.2), (7.0, 1.2), (4.0, 1.2), (4.0, 1.2)], t0=0.3) == [0, 0, 1, 1]
     assert cred.reference_depth_m == pytest.approx(2.0)
 
 
-def test_jump_confirmed_by_k_recover_high_frames_becomes_reference() -> None:
-    """The person really is at the new depth (PSR high on k_recover frames in a row): later PSR
-    dips there are deformation."""
+def test_high_psr_at_a_jumped_depth_never_becomes_the_reference() -> None:
+    """The distractor scenario: the box left the target for a look-alike a metre behind, whose
+    PSR stays above PSR_Aver*w_max. Its depth is no new reference, however high the PSR, and
+    recovery from PL 1 needs the old one."""
     cred = warmed(depth=2.0)
-    run(cred, [(10.0, 2.8)], t0=0.3)
-    assert cred.reference_depth_m == pytest.approx(2.0)  # one high frame is not enough
-    run(cred, [(10.0, 2.85)], t0=0.4)
-    assert cred.reference_depth_m == pytest.approx(2.85)
-    run(cred, [(10.0, 2.85)] * 11, t0=0.5)          # past t_lost_s of steady, credible tracking
-    assert run(cred, [(4.0, 2.85)] * 4, t0=1.6) == [0] * 4
+    verdicts = [cred.update(10.0, 3.2, 0.3 + 0.1 * i) for i in range(8)]
+    assert [v.pl for v in verdicts] == [0, 0, 1, 1, 1, 1, 1, 1]
+    assert all(v.depth_jumped and v.high for v in verdicts)
+    assert cred.reference_depth_m == pytest.approx(2.0)
+    assert run(cred, [(10.0, 2.1)] * 2, t0=1.1) == [1, 0]   # back at the person's depth
 
 
-def test_psr_collapse_soon_after_an_adopted_jump_gives_pl1() -> None:
-    """The box slid onto the pillar and the PSR stayed high there for k_recover frames (the
-    pillar became the reference), then collapsed while the depth drifted smoothly: within
-    t_lost_s of the adopted jump that is an occluder, not deformation."""
+def test_psr_collapse_after_the_box_slid_onto_a_pillar_gives_pl1() -> None:
+    """The box slid onto the pillar and the PSR stayed high there for a few frames, then
+    collapsed while the depth drifted smoothly: PL 1 on the third jumped frame, not later."""
     cred = warmed(depth=2.7)
-    run(cred, [(10.0, 1.9), (9.0, 1.8)], t0=0.3)       # adopted: two high frames agree
-    assert cred.reference_depth_m == pytest.approx(1.8)
-    assert run(cred, [(4.0, 1.75), (4.0, 1.7), (4.0, 1.65)], t0=0.5) == [0, 1, 1]
+    assert run(cred, [(10.0, 1.9), (9.0, 1.8), (4.0, 1.75), (4.0, 1.7)], t0=0.3) == [0, 0, 1, 1]
+    assert cred.reference_depth_m == pytest.approx(2.7)
 
 
 def test_jump_on_one_high_frame_then_low_psr_gives_pl1() -> None:
@@ -184,17 +190,14 @@ def test_jump_on_one_high_frame_then_low_psr_gives_pl1() -> None:
     cred = Credibility(SCRIPT.model_copy(update={"target_speed_mps": 1.5}))
     run(cred, [(10.0, 2.7)] * 3)
     script = [(9.0, 1.74), (7.5, 1.65), (4.0, 1.57), (2.0, 1.38), (2.0, 1.35), (2.0, 1.31)]
-    assert run(cred, script, t0=0.3) == [0, 0, 0, 1, 1, 1]
+    assert run(cred, script, t0=0.3) == [0, 0, 1, 1, 1, 1]
     assert cred.reference_depth_m == pytest.approx(2.7)
 
 
-def test_jump_candidate_restarts_when_the_depth_moves_on() -> None:
-    """Two high frames at depths a jump apart confirm neither."""
+def test_a_jump_run_counts_jumped_frames_at_any_wrong_depth() -> None:
+    """The box wandering over surfaces at different wrong depths is still off the person."""
     cred = warmed(depth=2.0)
-    run(cred, [(10.0, 2.8), (10.0, 3.5)], t0=0.3)
-    assert cred.reference_depth_m == pytest.approx(2.0)
-    run(cred, [(10.0, 3.5)], t0=0.5)
-    assert cred.reference_depth_m == pytest.approx(3.5)
+    assert run(cred, [(10.0, 2.8), (10.0, 3.5), (10.0, 1.2)], t0=0.3) == [0, 0, 1]
 
 
 def test_depth_tolerance_grows_while_depth_is_invalid() -> None:

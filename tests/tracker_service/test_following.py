@@ -121,3 +121,16 @@ def test_literal_rule_learns_on_low_frames_before_pl1_but_never_at_pl1() -> None
     following.start(IMAGE, (40.0, 30.0, 20.0, 40.0))
     verdicts = run(following, len(SCRIPT))
     assert all(v.learned == (v.assessment.pl == 0) for v in verdicts)
+
+
+def test_frames_whose_depth_jumped_are_not_learned_even_at_pl0() -> None:
+    """Finding 7: the box on another surface at a high PSR (a look-alike behind the target) is
+    still PL 0 for k_jump - 1 frames; the model must not learn those."""
+    near, far = np.full((120, 160), 2000, np.uint16), np.full((120, 160), 3500, np.uint16)
+    following = Following(FollowingSettings(credibility=CRED), TrackerFactory([10.0] * 10))
+    following.start(IMAGE, (40.0, 30.0, 20.0, 40.0), near)
+    depths = [near] * 4 + [far] * 2 + [near] * 3
+    verdicts = [following.step(IMAGE, 0.1 * i, d) for i, d in enumerate(depths)]
+    assert [v.assessment.pl for v in verdicts] == [0] * 9
+    assert [v.learned for v in verdicts] == [True] * 4 + [False] * 2 + [True] * 3
+    assert [v.assessment.depth_jumped for v in verdicts] == [False] * 4 + [True] * 2 + [False] * 3
