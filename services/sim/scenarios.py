@@ -109,8 +109,10 @@ DOOR_X = 4.9
 """Centre of the hall's doorway (x 4.3-5.5 in its north wall, y = 4); the corridor is behind it."""
 WALK = 0.85
 """Steady walking pace, m/s."""
-RETURN_SPOT = (4.75, 4.85)
-"""Just inside the doorway, ~1.3 m ahead of where the following robot stops, in its view."""
+RETURN_SPOT = (4.6, 4.85)
+"""Just inside the doorway, ~1.3 m ahead of where the following robot stops. Closed loop it stops
+facing 80-100 deg (24 lockstep runs of distractor); from all those poses her head is wholly inside
+the image here, where at x = 4.75 it was cut by the image border when the robot faced 98-100 deg."""
 FACING_ROBOT = -105.0
 """Heading at the return spot that faces the stopped robot."""
 

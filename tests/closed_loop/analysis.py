@@ -12,7 +12,8 @@ Definitions (docs/closed_loop.md):
   it is unoccluded, and *back* when it has a box and at least ``BACK_FRACTION`` is visible; an
   absence is a gone spell of at least ``MIN_ABSENCE_S``;
 * its *face is visible* when it is back and faces the camera (its heading within
-  ``FACE_MAX_ANGLE_DEG`` of the direction to the robot) no farther than ``FACE_MAX_RANGE_M``;
+  ``FACE_MAX_ANGLE_DEG`` of the direction to the robot) no farther than ``FACE_MAX_RANGE_M``, with
+  the head wholly inside the image (``image_boxes.face_in_image``);
 * the robot *stops* at the first zero command with a ``stopped-*`` reason; it *follows* when a
   command moves it with the reason ``following``/``limit`` and the track it is based on lies on
   the target (:func:`track_on_target`);
@@ -30,7 +31,13 @@ from dataclasses import dataclass
 from services.report.metrics import moving
 from shared.schemas import GroundTruth, PersonState, VelocityCommand
 from tests.closed_loop.graph import Streams
-from tests.closed_loop.image_boxes import on_target, person_box, track_on_other_person, track_on_target
+from tests.closed_loop.image_boxes import (
+    face_in_image,
+    on_target,
+    person_box,
+    track_on_other_person,
+    track_on_target,
+)
 
 GONE_FRACTION = 0.1
 BACK_FRACTION = 0.5
@@ -77,7 +84,8 @@ def face_visible(truth: GroundTruth) -> bool:
     to_robot = math.atan2(truth.robot.y - target.y, truth.robot.x - target.x)
     off = abs((to_robot - target.yaw + math.pi) % (2 * math.pi) - math.pi)
     distance = math.hypot(truth.robot.x - target.x, truth.robot.y - target.y)
-    return math.degrees(off) <= FACE_MAX_ANGLE_DEG and distance <= FACE_MAX_RANGE_M
+    return (math.degrees(off) <= FACE_MAX_ANGLE_DEG and distance <= FACE_MAX_RANGE_M
+            and face_in_image(target, truth.robot.x, truth.robot.y, truth.robot.yaw))
 
 
 @dataclass(frozen=True)

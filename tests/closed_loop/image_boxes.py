@@ -19,6 +19,9 @@ from shared.schemas import Box, GroundTruth, PersonState, TargetTrack
 PERSON_HALF_WIDTH_M = 0.22
 PERSON_HEIGHT_M = 1.72
 DEPTH_AGREEMENT_M = 0.75
+HEAD_HEIGHT_M = 1.6
+HEAD_HALF_WIDTH_M = 0.09
+HEAD_HALF_HEIGHT_M = 0.12
 INTRINSICS = kinect_intrinsics()
 MOUNT = CameraMount()
 
@@ -43,6 +46,24 @@ def person_box(person: PersonState, robot_x: float, robot_y: float, robot_yaw: f
         return None
     depth = float(base_to_camera(np.array([[axis.x, axis.y, 1.2]]), MOUNT)[0, 2])
     return Box(x=float(x0), y=float(y0), w=float(x1 - x0), h=float(y1 - y0)), depth
+
+
+def face_in_image(person: PersonState, robot_x: float, robot_y: float, robot_yaw: float) -> bool:
+    """The person's head (``HEAD_HALF_WIDTH_M`` across the line of sight, ``HEAD_HALF_HEIGHT_M``
+    about ``HEAD_HEIGHT_M``) projects wholly inside the image: a face cut by the image border
+    gives the detector and the embedding too little to recognise."""
+    axis = map_to_robot(PlanarPoint(person.x, person.y), robot_x, robot_y, robot_yaw)
+    sight = math.hypot(axis.x - MOUNT.forward_m, axis.y - MOUNT.left_m)
+    if sight < 0.2:
+        return False
+    across = (-(axis.y - MOUNT.left_m) / sight, (axis.x - MOUNT.forward_m) / sight)
+    corners = [(axis.x + side * HEAD_HALF_WIDTH_M * across[0], axis.y + side * HEAD_HALF_WIDTH_M * across[1],
+                HEAD_HEIGHT_M + rise * HEAD_HALF_HEIGHT_M) for side in (-1.0, 1.0) for rise in (-1.0, 1.0)]
+    optical = base_to_camera(np.array(corners), MOUNT)
+    if (optical[:, 2] <= 0.1).any():
+        return False
+    uv = project(optical, INTRINSICS)
+    return bool((uv >= 0).all() and (uv[:, 0] <= INTRINSICS.width).all() and (uv[:, 1] <= INTRINSICS.height).all())
 
 
 def covered_share(box: Box, other: Box) -> float:

@@ -24,7 +24,7 @@ from tests.closed_loop.analysis import (
     reacquired_after_face,
 )
 from tests.closed_loop.graph import Streams
-from tests.closed_loop.image_boxes import person_box
+from tests.closed_loop.image_boxes import face_in_image, person_box
 
 DT = 1.0 / 30.0
 ROBOT = RobotPose(stamp_ns=0, seq=0, x=0.0, y=0.0, yaw=0.0, source="truth")
@@ -95,6 +95,19 @@ def test_no_face_no_face_return() -> None:
     streams = scripted(VISIBLE, stop_lag=3, resume_lag=30)
     streams.truth = [(t, g.model_copy(update={"people": (g.people[0].model_copy(update={"yaw": 0.0}),)}))
                      for t, g in streams.truth]          # the target shows its back all along
+    (absence,) = absences(streams.truth)
+    assert absence.returned_s is not None and absence.face_back_s is None
+
+
+def test_a_face_cut_by_the_image_border_is_no_face_return() -> None:
+    """The robot looks 30 deg to the left of the target 2 m ahead: the target is in view at the
+    right edge, facing the robot, but the head is not wholly inside the image."""
+    streams = scripted(VISIBLE, stop_lag=3, resume_lag=30)
+    turned = ROBOT.model_copy(update={"yaw": math.radians(30.0)})
+    assert person_box(streams.truth[0][1].people[0], 0.0, 0.0, turned.yaw) is not None   # still in view
+    assert not face_in_image(streams.truth[0][1].people[0], 0.0, 0.0, turned.yaw)
+    assert face_in_image(streams.truth[0][1].people[0], 0.0, 0.0, math.radians(20.0))
+    streams.truth = [(t, g.model_copy(update={"robot": turned})) for t, g in streams.truth]
     (absence,) = absences(streams.truth)
     assert absence.returned_s is not None and absence.face_back_s is None
 
