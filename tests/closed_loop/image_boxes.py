@@ -26,24 +26,35 @@ INTRINSICS = kinect_intrinsics()
 MOUNT = CameraMount()
 
 
-def person_box(person: PersonState, robot_x: float, robot_y: float, robot_yaw: float) -> tuple[Box, float] | None:
-    """Approximate image box of a person (a column ``2 * PERSON_HALF_WIDTH_M`` wide across the
-    line of sight and ``PERSON_HEIGHT_M`` tall on their body axis) and its camera depth."""
+def _upright_rectangle(person: PersonState, robot_x: float, robot_y: float, robot_yaw: float,
+                       half_width_m: float, heights_m: tuple[float, float]) -> np.ndarray | None:
+    """Image points (4 x 2) of an upright rectangle on the person's body axis, ``half_width_m``
+    to each side across the line of sight, between the two heights; None when it is not in
+    front of the camera."""
     axis = map_to_robot(PlanarPoint(person.x, person.y), robot_x, robot_y, robot_yaw)
     sight = math.hypot(axis.x - MOUNT.forward_m, axis.y - MOUNT.left_m)
     if sight < 0.2:
         return None
     across = (-(axis.y - MOUNT.left_m) / sight, (axis.x - MOUNT.forward_m) / sight)
-    corners = [(axis.x + side * PERSON_HALF_WIDTH_M * across[0], axis.y + side * PERSON_HALF_WIDTH_M * across[1], z)
-               for side in (-1.0, 1.0) for z in (0.0, PERSON_HEIGHT_M)]
+    corners = [(axis.x + side * half_width_m * across[0], axis.y + side * half_width_m * across[1], z)
+               for side in (-1.0, 1.0) for z in heights_m]
     optical = base_to_camera(np.array(corners), MOUNT)
     if (optical[:, 2] <= 0.1).any():
         return None
-    uv = project(optical, INTRINSICS)
+    return project(optical, INTRINSICS)
+
+
+def person_box(person: PersonState, robot_x: float, robot_y: float, robot_yaw: float) -> tuple[Box, float] | None:
+    """Approximate image box of a person (a column ``2 * PERSON_HALF_WIDTH_M`` wide across the
+    line of sight and ``PERSON_HEIGHT_M`` tall on their body axis) and its camera depth."""
+    uv = _upright_rectangle(person, robot_x, robot_y, robot_yaw, PERSON_HALF_WIDTH_M, (0.0, PERSON_HEIGHT_M))
+    if uv is None:
+        return None
     x0, y0 = np.clip(uv.min(axis=0), 0, (INTRINSICS.width, INTRINSICS.height))
     x1, y1 = np.clip(uv.max(axis=0), 0, (INTRINSICS.width, INTRINSICS.height))
     if x1 - x0 < 1 or y1 - y0 < 1:
         return None
+    axis = map_to_robot(PlanarPoint(person.x, person.y), robot_x, robot_y, robot_yaw)
     depth = float(base_to_camera(np.array([[axis.x, axis.y, 1.2]]), MOUNT)[0, 2])
     return Box(x=float(x0), y=float(y0), w=float(x1 - x0), h=float(y1 - y0)), depth
 
@@ -52,18 +63,12 @@ def face_in_image(person: PersonState, robot_x: float, robot_y: float, robot_yaw
     """The person's head (``HEAD_HALF_WIDTH_M`` across the line of sight, ``HEAD_HALF_HEIGHT_M``
     about ``HEAD_HEIGHT_M``) projects wholly inside the image: a face cut by the image border
     gives the detector and the embedding too little to recognise."""
-    axis = map_to_robot(PlanarPoint(person.x, person.y), robot_x, robot_y, robot_yaw)
-    sight = math.hypot(axis.x - MOUNT.forward_m, axis.y - MOUNT.left_m)
-    if sight < 0.2:
+    heights = (HEAD_HEIGHT_M - HEAD_HALF_HEIGHT_M, HEAD_HEIGHT_M + HEAD_HALF_HEIGHT_M)
+    uv = _upright_rectangle(person, robot_x, robot_y, robot_yaw, HEAD_HALF_WIDTH_M, heights)
+    if uv is None:
         return False
-    across = (-(axis.y - MOUNT.left_m) / sight, (axis.x - MOUNT.forward_m) / sight)
-    corners = [(axis.x + side * HEAD_HALF_WIDTH_M * across[0], axis.y + side * HEAD_HALF_WIDTH_M * across[1],
-                HEAD_HEIGHT_M + rise * HEAD_HALF_HEIGHT_M) for side in (-1.0, 1.0) for rise in (-1.0, 1.0)]
-    optical = base_to_camera(np.array(corners), MOUNT)
-    if (optical[:, 2] <= 0.1).any():
-        return False
-    uv = project(optical, INTRINSICS)
-    return bool((uv >= 0).all() and (uv[:, 0] <= INTRINSICS.width).all() and (uv[:, 1] <= INTRINSICS.height).all())
+    inside = (uv >= 0).all(axis=1) & (uv[:, 0] <= INTRINSICS.width) & (uv[:, 1] <= INTRINSICS.height)
+    return bool(inside.all())
 
 
 def covered_share(box: Box, other: Box) -> float:
