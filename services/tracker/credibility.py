@@ -25,7 +25,9 @@ smoothly again. A reference older than ``t_lost_s`` cannot vouch for any depth e
 Beyond the paper, a valid depth that stays jumped for ``k_jump`` frames in a row gives PL 1 whatever
 the PSR: a person cannot be there, so the box is on another surface. A look-alike or a textured
 background can keep the PSR from ever falling low, and the paper's rule (low PSR *and* a jump) then
-never fires (docs/credibility.md, finding 7). A jumped depth never becomes the reference while PL = 0.
+never fires (docs/credibility.md, finding 11). A jumped depth never becomes the reference while PL = 0.
+Nor does a low PSR at a steady depth stay deformation for ever: ``max_low_s`` after the last
+high-credibility frame, a low frame gives PL 1.
 """
 
 from __future__ import annotations
@@ -76,6 +78,12 @@ class CredibilitySettings(BaseModel):
         default=3, ge=1,
         description="consecutive frames with a valid depth outside the walking allowance of the last "
         "credible one that give PL 0 -> 1 whatever the PSR (the box is on another surface)",
+    )
+    max_low_s: float = Field(
+        default=1.5, gt=0.0,
+        description="a low PSR at a steady depth is deformation only this long after the last "
+        "high-credibility frame; past it a low frame gives PL 0 -> 1 (on the target, closed loop: "
+        "at most 0.67 s; open-loop indoor_route followed the background at PL 0 for 8 s)",
     )
     target_speed_mps: float = Field(
         default=1.5, ge=0.0,
@@ -186,6 +194,7 @@ class Credibility:
         self._agreed_stamp_s = 0.0
         self._jumped_since_ref = False
         self._jump_run = 0
+        self._locked_stamp_s = -math.inf
 
     @property
     def reference_depth_m(self) -> float | None:
@@ -249,8 +258,11 @@ class Credibility:
         if self.pl == 0:
             self._low_run = self._low_run + 1 if low else 0
             self._jump_run = self._jump_run + 1 if jumped and not warming else 0
+            if warming or (high and not jumped):
+                self._locked_stamp_s = stamp_s
             paper_rule = self._low_run >= s.k_low and (suspect or self._jumped_since_ref)
-            if paper_rule or self._jump_run >= s.k_jump:
+            unlocked = low and stamp_s - self._locked_stamp_s > s.max_low_s
+            if paper_rule or unlocked or self._jump_run >= s.k_jump:
                 self.pl = 1
                 self._lost_since_s = stamp_s
                 self._high_run = 0
@@ -263,6 +275,7 @@ class Credibility:
             if self._high_run >= s.k_recover:
                 self.pl = 0
                 self._low_run = self._jump_run = 0
+                self._locked_stamp_s = stamp_s
                 if depth_m is not None and _valid(depth_m):
                     self._set_reference(depth_m, stamp_s)
             elif self.pl == 1 and stamp_s - self._lost_since_s > s.t_lost_s:

@@ -50,6 +50,25 @@ def test_low_psr_with_stable_depth_stays_credible() -> None:
     assert run(cred, [(4.0, 2.1)] * 5) == [0] * 5
 
 
+def test_a_long_low_spell_at_a_steady_depth_gives_pl1() -> None:
+    """Deformation does not last: ``max_low_s`` (1.5 s) after the last high frame a low frame is
+    PL 1 even at a steady depth (open-loop indoor_route: the box on the floor where she turned
+    the corner, PSR 0.3-0.5 of PSR_Aver for 8 s, PL 0 throughout)."""
+    cred = warmed(depth=2.0)                             # last high frame: t = 0.2
+    pls = run(cred, [(4.0, 2.0)] * 20, t0=0.3)           # t = 0.3 ... 2.2
+    assert pls[:12] == [0] * 12                          # up to t = 1.4
+    assert pls[-3:] == [1] * 3 and pls.count(1) == len(pls) - pls.index(1)
+
+
+def test_a_middling_frame_does_not_renew_the_lock_but_a_high_one_does() -> None:
+    cred = warmed(depth=2.0)
+    middling = [(4.0, 2.0)] * 4 + [(7.0, 2.0)]          # 7 lies between w_min and w_max of 10
+    assert run(cred, middling * 4, t0=0.3)[-1] == 1
+    cred = warmed(depth=2.0)
+    renewed = [(4.0, 2.0)] * 9 + [(10.0, 2.0)]
+    assert run(cred, renewed * 3, t0=0.3) == [0] * 30
+
+
 def test_low_psr_then_depth_jump_gives_pl1() -> None:
     cred = warmed(depth=2.0)
     assert run(cred, [(4.0, 2.1), (4.0, 2.1), (4.0, 1.0)]) == [0, 0, 1]
