@@ -164,9 +164,7 @@ class Assessment(BaseModel):
     low: bool = Field(description="PSR < PSR_Aver*w_min (average before this frame)")
     high: bool = Field(description="PSR > PSR_Aver*w_max (average before this frame)")
     depth_suspect: bool = Field(description="depth invalid or jumped (always True without depth)")
-    depth_jumped: bool = Field(
-        default=False, description="a valid depth outside the walking allowance of the last credible one"
-    )
+    depth_jumped: bool = Field(description="a valid depth outside the walking allowance of the last credible one")
     previous_pl: PL = Field(description="PL before this frame")
 
     @property
@@ -219,15 +217,16 @@ class Credibility:
             return True
         return abs(depth_m - self._ref_depth_m) <= self._depth_tolerance(stamp_s)
 
-    def _depth_suspect(self, depth_m: float | None, stamp_s: float) -> bool:
-        """Depth invalid or jumped on this frame, or a stale reference that cannot vouch for it;
-        always True without depth (the condition is dropped).
+    def _depth_suspect(self, depth_m: float | None, agrees: bool, stamp_s: float) -> bool:
+        """Depth invalid or jumped on this frame (``agrees`` is :meth:`_depth_agrees` of it), or a
+        stale reference that cannot vouch for it; always True without depth (the condition is
+        dropped).
 
         Stale: no valid depth has agreed with the reference for more than ``t_lost_s`` (e.g. the
         person was beyond the sensor's range), so the walking allowance reaches whatever the box
         lands on. A steady depth through a long PSR dip (deformation) keeps the reference fresh.
         """
-        if depth_m is None or not self._depth_agrees(depth_m, stamp_s):
+        if depth_m is None or not agrees:
             return True
         return self._ref_depth_m is not None and stamp_s - self._agreed_stamp_s > self.settings.t_lost_s
 
@@ -243,13 +242,14 @@ class Credibility:
         warming = self.n_seen < s.warmup_frames
         low = not warming and psr_value < self.psr_aver * s.w_min
         high = not warming and psr_value > self.psr_aver * s.w_max
-        suspect = self._depth_suspect(depth_m, stamp_s)
-        jumped = depth_m is not None and _valid(depth_m) and not self._depth_agrees(depth_m, stamp_s)
+        agrees = self._depth_agrees(depth_m, stamp_s)
+        suspect = self._depth_suspect(depth_m, agrees, stamp_s)
+        jumped = depth_m is not None and _valid(depth_m) and not agrees
         if depth_m is not None and suspect and (low or _valid(depth_m)):
             # an invalid depth on a frame whose PSR is fine (person beyond the range) is no event;
             # if it lasts, the reference goes stale and the stale rule takes over
             self._jumped_since_ref = True
-        if depth_m is not None and self._depth_agrees(depth_m, stamp_s):
+        if depth_m is not None and agrees:
             self._agreed_stamp_s = stamp_s
         if self.pl == 0 or not s.freeze_aver_when_lost:
             self.psr_aver = update_psr_aver(self.psr_aver, psr_value, self.n_seen, s)
@@ -269,7 +269,6 @@ class Credibility:
             elif not low and depth_m is not None and _valid(depth_m) and (warming or not suspect):
                 self._set_reference(depth_m, stamp_s)
         else:
-            agrees = self._depth_agrees(depth_m, stamp_s)
             may_recover = self.pl == 1 or s.recover_from_lost_on_psr
             self._high_run = self._high_run + 1 if high and agrees and may_recover else 0
             if self._high_run >= s.k_recover:

@@ -137,7 +137,8 @@ class Following:
         box = tuple(float(v) for v in box)  # type: ignore[assignment]
         depth_m = self._depth(box, depth, depth_scale)
         assessment = Assessment(psr=0.0, psr_aver=0.0, pl=0, low=False, high=False,
-                                depth_suspect=depth_m is None or depth_m < 0, previous_pl=previous_pl)
+                                depth_suspect=depth_m is None or depth_m < 0, depth_jumped=False,
+                                previous_pl=previous_pl)
         return FrameVerdict(track_id=self.track_id, box=box,
                             depth_m=INVALID_DEPTH if depth_m is None else depth_m,
                             assessment=assessment, learned=True)
