@@ -26,12 +26,11 @@ INTRINSICS = kinect_intrinsics()
 MOUNT = CameraMount()
 
 
-def _upright_rectangle(person: PersonState, robot_x: float, robot_y: float, robot_yaw: float,
-                       half_width_m: float, heights_m: tuple[float, float]) -> np.ndarray | None:
-    """Image points (4 x 2) of an upright rectangle on the person's body axis, ``half_width_m``
+def _upright_rectangle(axis: PlanarPoint, half_width_m: float,
+                       heights_m: tuple[float, float]) -> np.ndarray | None:
+    """Image points (4 x 2) of an upright rectangle on a body axis (robot frame), ``half_width_m``
     to each side across the line of sight, between the two heights; None when it is not in
     front of the camera."""
-    axis = map_to_robot(PlanarPoint(person.x, person.y), robot_x, robot_y, robot_yaw)
     sight = math.hypot(axis.x - MOUNT.forward_m, axis.y - MOUNT.left_m)
     if sight < 0.2:
         return None
@@ -47,14 +46,14 @@ def _upright_rectangle(person: PersonState, robot_x: float, robot_y: float, robo
 def person_box(person: PersonState, robot_x: float, robot_y: float, robot_yaw: float) -> tuple[Box, float] | None:
     """Approximate image box of a person (a column ``2 * PERSON_HALF_WIDTH_M`` wide across the
     line of sight and ``PERSON_HEIGHT_M`` tall on their body axis) and its camera depth."""
-    uv = _upright_rectangle(person, robot_x, robot_y, robot_yaw, PERSON_HALF_WIDTH_M, (0.0, PERSON_HEIGHT_M))
+    axis = map_to_robot(PlanarPoint(person.x, person.y), robot_x, robot_y, robot_yaw)
+    uv = _upright_rectangle(axis, PERSON_HALF_WIDTH_M, (0.0, PERSON_HEIGHT_M))
     if uv is None:
         return None
     x0, y0 = np.clip(uv.min(axis=0), 0, (INTRINSICS.width, INTRINSICS.height))
     x1, y1 = np.clip(uv.max(axis=0), 0, (INTRINSICS.width, INTRINSICS.height))
     if x1 - x0 < 1 or y1 - y0 < 1:
         return None
-    axis = map_to_robot(PlanarPoint(person.x, person.y), robot_x, robot_y, robot_yaw)
     depth = float(base_to_camera(np.array([[axis.x, axis.y, 1.2]]), MOUNT)[0, 2])
     return Box(x=float(x0), y=float(y0), w=float(x1 - x0), h=float(y1 - y0)), depth
 
@@ -64,7 +63,8 @@ def face_in_image(person: PersonState, robot_x: float, robot_y: float, robot_yaw
     about ``HEAD_HEIGHT_M``) projects wholly inside the image: a face cut by the image border
     gives the detector and the embedding too little to recognise."""
     heights = (HEAD_HEIGHT_M - HEAD_HALF_HEIGHT_M, HEAD_HEIGHT_M + HEAD_HALF_HEIGHT_M)
-    uv = _upright_rectangle(person, robot_x, robot_y, robot_yaw, HEAD_HALF_WIDTH_M, heights)
+    axis = map_to_robot(PlanarPoint(person.x, person.y), robot_x, robot_y, robot_yaw)
+    uv = _upright_rectangle(axis, HEAD_HALF_WIDTH_M, heights)
     if uv is None:
         return False
     inside = (uv >= 0).all(axis=1) & (uv[:, 0] <= INTRINSICS.width) & (uv[:, 1] <= INTRINSICS.height)

@@ -25,6 +25,7 @@ from tests.closed_loop.analysis import (
 )
 from tests.closed_loop.graph import Streams
 from tests.closed_loop.image_boxes import face_in_image, person_box
+from tests.closed_loop.timeline import around
 
 DT = 1.0 / 30.0
 ROBOT = RobotPose(stamp_ns=0, seq=0, x=0.0, y=0.0, yaw=0.0, source="truth")
@@ -142,3 +143,13 @@ def test_reacquired_delay_counts_from_the_face_and_only_on_the_target() -> None:
     assert reacquired_after_face(streams, absence) is None            # ... does not count
     streams.reacquired.append((140 * DT + 0.02, reacquired(140, streams.truth[140][1].target_box)))
     assert math.isclose(reacquired_after_face(streams, absence), 35 * DT, abs_tol=1e-6)
+
+
+def test_the_failure_timeline_shows_each_frame_around_the_disappearance() -> None:
+    """What a failing scenario test prints: every 2nd frame from 1 s before to 3 s after."""
+    text = around(scripted(VISIBLE, stop_lag=3, resume_lag=30), vanished_s=2.0)
+    title, *frames = text.splitlines()
+    assert title.startswith("--- frames 1.00-5.00 s (vanished at 2.00 s)")
+    assert len(frames) == 61                                   # frames 30-150, every 2nd
+    assert "PL 0" in frames[0] and "on target" in frames[0] and "following" in frames[0]
+    assert "PL 1" in frames[20] and "stopped-lost" in frames[20]   # frame 70: gone and stopped

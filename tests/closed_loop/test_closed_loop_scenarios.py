@@ -36,7 +36,7 @@ from tests.closed_loop.analysis import (
     reacquired_after_face,
 )
 from tests.closed_loop.graph import Streams, running_graph
-from tests.closed_loop.timeline import timeline
+from tests.closed_loop.timeline import around
 
 pytestmark = pytest.mark.integration
 log = logging.getLogger("tests.closed_loop")
@@ -130,8 +130,5 @@ def test_stops_on_vanishing_follows_on_return_never_the_distractor(
         problems.append(f"closed loop, the camera never saw {[who for who, n in seen.items() if not n]}: this run "
                         f"cannot show that the robot ignores them")
     if problems:
-        frames_around = "\n".join(
-            f"--- frames {v.absence.vanished_s - 1.0:.2f}-{v.absence.vanished_s + 3.0:.2f} s (vanished at "
-            f"{v.absence.vanished_s:.2f} s), every 2nd ---\n"
-            + timeline(streams, v.absence.vanished_s - 1.0, v.absence.vanished_s + 3.0) for v in verdicts)
+        frames_around = "\n".join(around(streams, v.absence.vanished_s) for v in verdicts)
         pytest.fail(f"{scenario}:\n- " + "\n- ".join(problems) + "\n" + frames_around)

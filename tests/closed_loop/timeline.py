@@ -32,6 +32,13 @@ def _line(track: TargetTrack, truth: GroundTruth | None, command: VelocityComman
             f"target visible {visible}; {drive}")
 
 
+def around(streams: Streams, vanished_s: float, before_s: float = 1.0, after_s: float = 3.0) -> str:
+    """A titled :func:`timeline` from ``before_s`` before a disappearance to ``after_s`` after it."""
+    start, end = vanished_s - before_s, vanished_s + after_s
+    return (f"--- frames {start:.2f}-{end:.2f} s (vanished at {vanished_s:.2f} s), every 2nd ---\n"
+            + timeline(streams, start, end))
+
+
 def timeline(streams: Streams, start_s: float, end_s: float, every: int = 2) -> str:
     """Every ``every``-th track stamped in [start_s, end_s] (sim seconds), one line each."""
     truth_at = {g.stamp_ns: g for _, g in streams.truth}
