@@ -111,8 +111,9 @@ WALK = 0.85
 """Steady walking pace, m/s."""
 RETURN_SPOT = (4.6, 4.85)
 """Just inside the doorway, ~1.3 m ahead of where the following robot stops. Closed loop it stops
-facing 80-100 deg (24 lockstep runs of distractor); from all those poses her head is wholly inside
-the image here, where at x = 4.75 it was cut by the image border when the robot faced 98-100 deg."""
+facing 75-100 deg (lockstep runs of distractor and long_disappearance); her head is wholly inside
+the image here from those poses, where at x = 4.75 the image border cut it when the robot faced
+98-100 deg."""
 FACING_ROBOT = -105.0
 """Heading at the return spot that faces the stopped robot."""
 
