@@ -68,7 +68,7 @@ def run_scenario(settings: DemoSettings, scenario: str) -> Path:
 
 def build_reports(settings: DemoSettings, recordings: list[Path]) -> int:
     """One report folder per recording and the metrics table on stdout."""
-    command = [sys.executable, "-m", "services.report", *map(str, recordings),
+    command = [sys.executable, "-m", "lab.report", *map(str, recordings),
                "--out", str(settings.report_dir if len(recordings) > 1 else recordings[0].parent)]
     return subprocess.run(command, check=False).returncode
 

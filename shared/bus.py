@@ -110,7 +110,7 @@ class ZenohBus(Subscriptions):
     """One Zenoh session and everything declared on it.
 
     ``shm_pool_bytes`` sizes the shared memory for large payloads (``ShmPayloads``); 0 leaves
-    them to Zenoh's implicit transport optimisation (for comparison in ``shared.bench``).
+    them to Zenoh's implicit transport optimisation (for comparison in ``lab.bus.bench``).
     """
 
     def __init__(self, settings: BusSettings, *, shm_pool_bytes: int = SHM_POOL_BYTES) -> None:

@@ -15,6 +15,7 @@ from typing import Annotated, Literal
 from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
 
 from shared.arrays import DepthImage, Embeddings, RGBImage
+from shared.boxes import iou_xywh
 
 SCHEMA_VERSION = 1
 """Bumped on any incompatible change; receivers reject other versions (see ``shared.codec``)."""
@@ -69,10 +70,7 @@ class Box(Frozen):
         return (self.x + self.w / 2.0, self.y + self.h / 2.0)
 
     def iou(self, other: Box) -> float:
-        ix = max(0.0, min(self.x + self.w, other.x + other.w) - max(self.x, other.x))
-        iy = max(0.0, min(self.y + self.h, other.y + other.h) - max(self.y, other.y))
-        inter = ix * iy
-        return inter / (self.w * self.h + other.w * other.h - inter)
+        return iou_xywh((self.x, self.y, self.w, self.h), (other.x, other.y, other.w, other.h))
 
 
 class CameraIntrinsics(Frozen):

@@ -35,7 +35,7 @@ def open_source(spec: str, options: SourceOptions | None = None) -> FrameSource:
     if scheme != "realsense" and not target:
         raise SourceError(spec, None, f"{scheme}: needs a path or device after the colon")
     if scheme == "replay":
-        from services.camera.recording import RecordingSource
+        from services.camera.mcap_source import RecordingSource
         return RecordingSource(target)
     if scheme == "otb":
         from services.camera.datasets import OtbSource

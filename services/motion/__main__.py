@@ -4,10 +4,10 @@ from __future__ import annotations
 
 import argparse
 
-from services.motion.camera_args import add_camera_arguments, camera_from_args
 from services.motion.controller import ControllerSettings
 from services.motion.core import MotionCore, MotionSettings
 from services.motion.service import run_motion
+from shared.camera_args import add_camera_arguments, camera_from_args
 from shared.runtime import ServiceRuntime
 from shared.settings import add_bus_arguments, bus_settings_from_args
 

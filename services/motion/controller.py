@@ -34,7 +34,7 @@ from dataclasses import dataclass
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 from services.motion.estimators import PersonMotion
-from services.motion.geometry import PlanarPoint
+from shared.geometry import PlanarPoint
 from shared.schemas import PersonLost, StopReason
 
 

@@ -5,7 +5,7 @@ from __future__ import annotations
 from pydantic import BaseModel, ConfigDict, Field
 
 from services.motion.controller import ControllerSettings, ControlOutput, FollowController, Observation
-from services.motion.geometry import CameraMount, PlanarPoint, kinect_intrinsics, target_in_base
+from shared.geometry import CameraMount, PlanarPoint, kinect_intrinsics, target_in_base
 from shared.schemas import CameraIntrinsics, TargetTrack
 
 

@@ -10,7 +10,7 @@ from __future__ import annotations
 import math
 from typing import TYPE_CHECKING
 
-from services.motion.geometry import wrap_angle
+from shared.geometry import wrap_angle
 
 if TYPE_CHECKING:
     from services.motion.controller import Observation

@@ -5,10 +5,10 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from services.motion.camera_args import add_camera_arguments, camera_from_args
 from services.pose.core import PoseCore, PoseSettings
 from services.pose.mapfile import load_outline
 from services.pose.service import BusPoseSource, PoseService, run_pose
+from shared.camera_args import add_camera_arguments, camera_from_args
 from shared.runtime import ServiceRuntime
 from shared.settings import add_bus_arguments, bus_settings_from_args
 

@@ -15,7 +15,7 @@ from dataclasses import dataclass
 
 from pydantic import BaseModel, ConfigDict, Field
 
-from services.motion.geometry import (
+from shared.geometry import (
     CameraMount,
     PlanarPoint,
     kinect_intrinsics,

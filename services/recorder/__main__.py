@@ -5,8 +5,8 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from services.recorder.mcapfile import WriterSettings
 from services.recorder.service import RecorderSettings, run_recorder
+from shared.recording.mcapfile import WriterSettings
 from shared.runtime import ServiceRuntime
 from shared.settings import add_bus_arguments, bus_settings_from_args
 

@@ -15,10 +15,10 @@ import time
 
 from pydantic import BaseModel, ConfigDict, Field
 
-from services.recorder.mcapfile import RecordingWriter, WriterSettings
-from services.recorder.peek import peek_int
 from shared.bus import ZenohBus
 from shared.membus import MemoryBus
+from shared.recording.mcapfile import RecordingWriter, WriterSettings
+from shared.recording.peek import peek_int
 from shared.runtime import Counters
 
 log = logging.getLogger("humanfollow.recorder")

@@ -13,16 +13,9 @@ from services.reid.bodyseg import BoxTuple, face_depth
 from services.reid.faces import Face
 from services.reid.gallery import add_diverse
 from services.reid.settings import ReidSettings
+from shared.boxes import iou_xywh
 
 LOG = logging.getLogger(__name__)
-
-
-def box_iou(a: BoxTuple, b: BoxTuple) -> float:
-    ix = max(0.0, min(a[0] + a[2], b[0] + b[2]) - max(a[0], b[0]))
-    iy = max(0.0, min(a[1] + a[3], b[1] + b[3]) - max(a[1], b[1]))
-    inter = ix * iy
-    union = a[2] * a[3] + b[2] * b[3] - inter
-    return inter / union if union > 0 else 0.0
 
 
 def _depth_ok(face: Face, depth_m: np.ndarray | None, settings: ReidSettings) -> bool:
@@ -65,7 +58,7 @@ def follow_target(faces: Sequence[Face], previous: BoxTuple) -> Face | None:
         px, py = previous[0] + previous[2] / 2.0, previous[1] + previous[3] / 2.0
         return float(np.hypot(face.center[0] - px, face.center[1] - py)) / previous[2]
 
-    near = [f for f in faces if box_iou(f.box, previous) > 0.2 or closeness(f) < 0.75]
+    near = [f for f in faces if iou_xywh(f.box, previous) > 0.2 or closeness(f) < 0.75]
     return min(near, key=closeness, default=None)
 
 

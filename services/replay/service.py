@@ -21,13 +21,13 @@ from mcap.exceptions import McapError
 from mcap.reader import make_reader
 from pydantic import BaseModel, ConfigDict, Field
 
-from services.recorder.mcapfile import RecordedMessage, RecordingReader
-from services.recorder.peek import peek_int
 from services.replay.player import Acks, Lockstep, OriginalTiming
 from shared.bus import ZenohBus
 from shared.codec import MESSAGE_TYPES
 from shared.keys import Topic
 from shared.membus import MemoryBus
+from shared.recording.mcapfile import RecordedMessage, RecordingReader
+from shared.recording.peek import peek_int
 from shared.runtime import Counters
 from shared.schemas import TargetTrack
 

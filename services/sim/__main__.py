@@ -15,7 +15,7 @@ from pathlib import Path
 
 import pydantic
 
-from services.sim.camera import CameraSettings
+from services.sim.camera_view import CameraSettings
 from services.sim.scenarios import SCENARIOS
 from services.sim.service import SimServiceSettings, Watchers, run
 from services.sim.simulation import SimSettings, Simulation
@@ -65,7 +65,7 @@ def _sim_settings(args: argparse.Namespace) -> SimSettings:
 
 
 def _render(argv: list[str]) -> int:
-    from services.sim.recording import render_to_mcap
+    from services.sim.render_file import render_to_mcap
 
     parser = argparse.ArgumentParser(prog="sim render",
                                      description="Render a scenario open-loop into an MCAP file.")

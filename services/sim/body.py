@@ -16,9 +16,9 @@ import cv2
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
 
-from services.sim.motion import BodyState
 from services.sim.raster import Colourer, SurfaceHit
 from services.sim.textures import RGB, Texture, TextureSpec, make_texture, shade_levels, shaded_table
+from services.sim.walking import BodyState
 
 FACES_DIR = Path(__file__).parent / "assets" / "faces"
 

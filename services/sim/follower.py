@@ -17,9 +17,9 @@ import math
 from collections import deque
 
 from services.motion.controller import ControllerSettings, FollowController, Observation
-from services.motion.geometry import PlanarPoint, map_to_robot
 from services.sim.groundtruth import bearing_and_range
 from services.sim.robot import Pose2D
+from shared.geometry import PlanarPoint, map_to_robot
 
 BREADCRUMB_SPACING_M = 0.15
 REACHED_M = 0.35

@@ -17,8 +17,9 @@ import math
 import numpy as np
 
 from services.sim.body import Part, outline_points
-from services.sim.camera import CameraView
+from services.sim.camera_view import CameraView
 from services.sim.raster import Buffers
+from shared.geometry import wrap_angle
 from shared.schemas import Box
 
 MIN_VISIBLE_PX = 30
@@ -65,5 +66,5 @@ def _fraction(visible_px: int, silhouette_px: int) -> float:
 def bearing_and_range(robot_x: float, robot_y: float, robot_yaw: float, x: float, y: float) -> tuple[float, float]:
     """Bearing (rad, CCW from the robot's heading) and distance of a floor point."""
     dx, dy = x - robot_x, y - robot_y
-    bearing = (math.atan2(dy, dx) - robot_yaw + math.pi) % (2 * math.pi) - math.pi
+    bearing = wrap_angle(math.atan2(dy, dx) - robot_yaw)
     return bearing, math.hypot(dx, dy)

@@ -15,7 +15,7 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
-from services.sim.camera import CameraView
+from services.sim.camera_view import CameraView
 
 Rect = tuple[int, int, int, int]
 _CUBE = np.array([[i, j, k] for i in (-1, 1) for j in (-1, 1) for k in (-1, 1)], np.float64)

@@ -15,7 +15,7 @@ import cv2
 import numpy as np
 
 from services.sim.body import Part
-from services.sim.camera import CameraSettings, CameraView, normalised_grid
+from services.sim.camera_view import CameraSettings, CameraView, normalised_grid
 from services.sim.raster import Buffers, SurfaceHit, draw_quad, draw_quadric, make_quad
 from services.sim.textures import MAX_SHADE, SHADE_LEVELS, Texture, TextureSpec, make_texture
 from services.sim.world import WorldMap

@@ -16,6 +16,8 @@ from dataclasses import dataclass
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
 
+from shared.geometry import wrap_angle
+
 
 class RobotSettings(BaseModel):
     """Limits and sensor errors of the simulated base."""
@@ -39,9 +41,6 @@ class Pose2D:
     y: float
     yaw: float
 
-
-def _wrap(angle: float) -> float:
-    return (angle + math.pi) % (2 * math.pi) - math.pi
 
 
 def _approach(current: float, target: float, max_step: float) -> float:
@@ -84,14 +83,14 @@ class DiffDriveBase:
         p = self.pose
         mid = p.yaw + 0.5 * self.angular * dt
         self.pose = Pose2D(p.x + self.linear * dt * math.cos(mid), p.y + self.linear * dt * math.sin(mid),
-                           _wrap(p.yaw + self.angular * dt))
+                           wrap_angle(p.yaw + self.angular * dt))
         moving = abs(self.linear) > 1e-4 or abs(self.angular) > 1e-4
         v_odo = self.linear * (1.0 + s.odom_scale_error)
         w_odo = self.angular + (s.odom_yaw_bias if moving else 0.0)
         o = self.odom
         mid_o = o.yaw + 0.5 * w_odo * dt
         self.odom = Pose2D(o.x + v_odo * dt * math.cos(mid_o), o.y + v_odo * dt * math.sin(mid_o),
-                           _wrap(o.yaw + w_odo * dt))
+                           wrap_angle(o.yaw + w_odo * dt))
 
     def bump(self, pose: Pose2D, odom: Pose2D) -> None:
         """Undo the last step (back to ``pose``/``odom``) and stop: the bumper hit something."""
@@ -103,4 +102,4 @@ class DiffDriveBase:
         s = self.settings
         nx, ny, nyaw = rng.standard_normal(3)
         return Pose2D(self.pose.x + s.slam_sigma_xy * nx, self.pose.y + s.slam_sigma_xy * ny,
-                      _wrap(self.pose.yaw + s.slam_sigma_yaw * nyaw))
+                      wrap_angle(self.pose.yaw + s.slam_sigma_yaw * nyaw))

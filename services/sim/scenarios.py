@@ -26,8 +26,8 @@ import math
 from pydantic import BaseModel, ConfigDict, Field
 
 from services.sim.body import Appearance
-from services.sim.motion import Pause, Script, Squat, Turn, WaitUntil, Walk
 from services.sim.textures import TextureSpec
+from services.sim.walking import Pause, Script, Squat, Turn, WaitUntil, Walk
 
 
 class PersonSpec(BaseModel):

@@ -18,16 +18,16 @@ import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
 
 from services.sim.body import Dresser, body_parts
-from services.sim.camera import CameraSettings
+from services.sim.camera_view import CameraSettings
 from services.sim.collision import Bumper
 from services.sim.follower import TruthFollower
 from services.sim.groundtruth import target_truth
-from services.sim.motion import Timeline
 from services.sim.raster import Buffers
 from services.sim.renderer import PersonToDraw, Renderer
 from services.sim.robot import DiffDriveBase, Pose2D, RobotSettings
 from services.sim.scenarios import Scenario
 from services.sim.sensor import Sensor, SensorSettings
+from services.sim.walking import Timeline
 from services.sim.world import load_map
 from shared.schemas import GroundTruth, PersonState, RGBDFrame, RobotPose
 

@@ -33,18 +33,16 @@ high-credibility frame, a low frame gives PL 1.
 from __future__ import annotations
 
 import math
-from typing import Literal
 
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 from services.tracker.depth import INVALID_DEPTH, DepthSettings
+from shared.schemas import PersonLost
 
 __all__ = ["INVALID_DEPTH", "Assessment", "Credibility", "CredibilitySettings", "aver_weights",
            "psr", "update_psr_aver"]
 
-
-PL = Literal[0, 1, 2]
 
 
 class CredibilitySettings(BaseModel):
@@ -160,12 +158,12 @@ class Assessment(BaseModel):
 
     psr: float = Field(description="eq. (1) of this frame")
     psr_aver: float = Field(description="eq. (2) after folding this frame in")
-    pl: PL = Field(description="Person-Lost state after this frame")
+    pl: PersonLost = Field(description="Person-Lost state after this frame")
     low: bool = Field(description="PSR < PSR_Aver*w_min (average before this frame)")
     high: bool = Field(description="PSR > PSR_Aver*w_max (average before this frame)")
     depth_suspect: bool = Field(description="depth invalid or jumped (always True without depth)")
     depth_jumped: bool = Field(description="a valid depth outside the walking allowance of the last credible one")
-    previous_pl: PL = Field(description="PL before this frame")
+    previous_pl: PersonLost = Field(description="PL before this frame")
 
     @property
     def changed(self) -> bool:
@@ -181,7 +179,7 @@ class Credibility:
 
     def reset(self) -> None:
         """Forget everything: a new (re-)initialisation starts a new warm-up in PL = 0."""
-        self.pl: PL = 0
+        self.pl: PersonLost = 0
         self.psr_aver = 0.0
         self.n_seen = 0
         self._low_run = 0

@@ -28,7 +28,7 @@ import math
 from collections.abc import Callable
 from dataclasses import dataclass
 
-from services.report.metrics import moving
+from lab.report.metrics import moving
 from shared.schemas import GroundTruth, PersonState, VelocityCommand
 from tests.closed_loop.graph import Streams
 from tests.closed_loop.image_boxes import (

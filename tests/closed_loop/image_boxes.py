@@ -3,7 +3,7 @@
 Used to judge a closed-loop run (``tests.closed_loop.analysis``): a track lies *on the target*
 when its centre is inside the target's ground-truth box, and *on another person* when at least
 half of its box covers that person's projected box and its depth agrees with theirs, or when the
-report's back-projection (``services.report.metrics.track_subject``) puts it on them.
+report's back-projection (``lab.report.metrics.track_subject``) puts it on them.
 """
 
 from __future__ import annotations
@@ -12,8 +12,8 @@ import math
 
 import numpy as np
 
-from services.motion.geometry import CameraMount, PlanarPoint, base_to_camera, kinect_intrinsics, map_to_robot, project
-from services.report.metrics import DEFAULT_METRIC_SETTINGS, track_subject
+from lab.report.metrics import DEFAULT_METRIC_SETTINGS, track_subject
+from shared.geometry import CameraMount, PlanarPoint, base_to_camera, kinect_intrinsics, map_to_robot, project
 from shared.schemas import Box, GroundTruth, PersonState, TargetTrack
 
 PERSON_HALF_WIDTH_M = 0.22

@@ -18,7 +18,7 @@ import pickle
 import tempfile
 from pathlib import Path
 
-from services.report.metrics import MetricSettings, Received, compute_metrics
+from lab.report.metrics import MetricSettings, Received, compute_metrics
 from services.sim.scenarios import get_scenario
 from shared.settings import free_tcp_port
 from tests.closed_loop.analysis import (

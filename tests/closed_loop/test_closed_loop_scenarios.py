@@ -26,7 +26,7 @@ from pathlib import Path
 
 import pytest
 
-from services.report.metrics import MetricSettings, Received, compute_metrics
+from lab.report.metrics import MetricSettings, Received, compute_metrics
 from services.sim.scenarios import get_scenario
 from tests.closed_loop.analysis import (
     following_non_target,

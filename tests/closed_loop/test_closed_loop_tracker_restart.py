@@ -16,7 +16,7 @@ from pathlib import Path
 
 import pytest
 
-from services.report.metrics import moving
+from lab.report.metrics import moving
 from tests.closed_loop.analysis import MOVING_EPS, follows, stopped
 from tests.closed_loop.graph import running_graph
 

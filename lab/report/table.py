@@ -1,0 +1,44 @@
+"""The metrics as a Markdown table (one column per scenario), with the goals checked."""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping
+
+from lab.report.metrics import Metrics
+
+
+def _num(value: float | None, unit: str = "", digits: int = 2) -> str:
+    return "n/a" if value is None else f"{value:.{digits}f}{unit}"
+
+
+def _events(values: tuple[float | None, ...]) -> str:
+    if not values:
+        return "none"
+    return ", ".join("never" if v is None else f"{v:.2f} s" for v in values)
+
+
+ROWS: list[tuple[str, Callable[[Metrics], str]]] = [
+    ("duration", lambda m: _num(m.duration_s, " s", 1)),
+    ("frames / tracks / commands", lambda m: f"{m.frames} / {m.tracks} / {m.commands}"),
+    ("command rate (max gap)", lambda m: f"{m.command_rate_hz:.1f} Hz ({_num(m.max_command_gap_s, ' s', 3)})"),
+    ("distance error median (goal <= 0.2 m)", lambda m: _num(m.distance_error_median_m, " m")),
+    ("distance error p95", lambda m: _num(m.distance_error_p95_m, " m")),
+    ("distance bias (+ = behind)", lambda m: _num(m.distance_bias_m, " m")),
+    ("target in view", lambda m: "n/a" if m.target_in_view_share is None else f"{100 * m.target_in_view_share:.0f} %"),
+    ("following a non-target person (must be 0)", lambda m: _num(m.time_following_non_target_s, " s")),
+    ("following the background", lambda m: _num(m.time_following_background_s, " s")),
+    ("stop after the target vanished", lambda m: _events(m.stop_after_vanish_s)),
+    ("following again after its return", lambda m: _events(m.follow_after_return_s)),
+    ("frame-to-command latency median (goal <= 40 ms)", lambda m: _num(m.latency_median_ms, " ms", 1)),
+    ("frame-to-command latency p99", lambda m: _num(m.latency_p99_ms, " ms", 1)),
+    ("of which track-to-command (motion) median / p99",
+     lambda m: f"{_num(m.motion_latency_median_ms, ' ms', 1)} / {_num(m.motion_latency_p99_ms, ' ms', 1)}"),
+]
+
+
+def markdown_table(by_scenario: Mapping[str, Metrics]) -> str:
+    names = list(by_scenario)
+    lines = ["| metric | " + " | ".join(names) + " |", "|---|" + "---|" * len(names)]
+    for label, cell in ROWS:
+        lines.append(f"| {label} | " + " | ".join(cell(by_scenario[n]) for n in names) + " |")
+    return "\n".join(lines) + "\n"

@@ -1,0 +1,1 @@
+"""Helpers of ``python -m lab.tracker.bench``: OTB loading, metrics, trackers, report."""

@@ -1,1 +1,0 @@
-"""Helpers of ``python -m services.tracker.bench``: OTB loading, metrics, trackers, report."""
