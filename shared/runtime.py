@@ -20,10 +20,11 @@ import time
 from contextlib import ExitStack
 from dataclasses import dataclass
 from types import FrameType
-from typing import Literal
+from typing import Any, Literal
 
 from shared.bus import ZenohBus
 from shared.membus import MemoryBus
+from shared.node import DeclaredBus, Node
 from shared.schemas import Health
 from shared.settings import BusSettings, configure_logging
 
@@ -47,7 +48,7 @@ class Counters:
 
 class ServiceRuntime:
     def __init__(self, name: str, settings: BusSettings, *, bus: ZenohBus | MemoryBus | None = None,
-                 health_period: float = 1.0, handle_signals: bool = True) -> None:
+                 health_period: float = 1.0, handle_signals: bool = True, node: Node[Any] | None = None) -> None:
         self.name = name
         self.settings = settings
         self.counters = Counters()
@@ -59,6 +60,7 @@ class ServiceRuntime:
         self._detail = ""
         self._stack = ExitStack()
         self._seq = 0
+        self._node = node
         self.bus: ZenohBus | MemoryBus
 
     @property
@@ -109,6 +111,8 @@ class ServiceRuntime:
         self._install_signals()
         try:
             self.bus = self._given_bus or self._stack.enter_context(ZenohBus(self.settings))
+            if self._node is not None:  # the node may use only the keys it declared
+                self.bus = DeclaredBus(self.bus, self._node)  # type: ignore[assignment]
             self._stack.enter_context(self.bus.alive(self.name))
             health = threading.Thread(target=self._health_loop, name=f"{self.name}-health", daemon=True)
             health.start()

@@ -32,7 +32,8 @@ class CameraSettings(BaseModel):
 
     source: str = Field(description="source spec, e.g. otb:/data/Girl (see services.camera.sources)")
     rate_hz: float | None = Field(
-        default=None, ge=0, description="frames/s instead of the source's timing; 0 = unpaced")
+        default=None, ge=0, description="frames/s instead of the source's timing; 0 = unpaced",
+        json_schema_extra={"cli_name": "rate"})
     compress: bool = Field(default=False, description="JPEG colour and zstd depth on the wire (offboard links)")
     max_frames: int = Field(default=0, ge=0, description="stop after this many frames (0 = whole source)")
     frame_id: str = Field(default="camera", description="frame_id of published frames")

@@ -1,20 +1,22 @@
 """``monitor``: watch the services of one robot come and go and report their health.
 
 Logs a line when a service's liveliness token appears or vanishes (a crashed or killed process
-loses its token at once) and, every ``--period`` seconds, one status line per service from its
+loses its token at once) and, every ``--period-s`` seconds, one status line per service from its
 latest ``Health``. Also the quickest way to check that a deployment's endpoints are right.
 """
 
 from __future__ import annotations
 
-import argparse
 import logging
 import threading
 import time
+from collections.abc import Sequence
 
+from pydantic import BaseModel, ConfigDict, Field
+
+from shared.node import Input, Node, run_node
 from shared.runtime import ServiceRuntime
 from shared.schemas import Health
-from shared.settings import add_bus_arguments, bus_settings_from_args
 
 log = logging.getLogger("humanfollow.monitor")
 
@@ -50,22 +52,35 @@ class PeerTable:
         return lines
 
 
-def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="monitor", description=__doc__.splitlines()[0])
-    parser.add_argument("--name", default="monitor", help="service name of this monitor")
-    parser.add_argument("--period", type=float, default=5.0, help="seconds between status reports")
-    add_bus_arguments(parser)
-    args = parser.parse_args(argv)
+class MonitorSettings(BaseModel):
+    """Which name the monitor has on the bus and how often it reports."""
+
+    model_config = ConfigDict(frozen=True, extra="forbid")
+
+    name: str = Field(default="monitor", pattern=r"^[a-z][a-z0-9_]*$", description="service name of this monitor")
+    period_s: float = Field(default=5.0, gt=0.0, description="seconds between status reports")
+
+
+def _run(rt: ServiceRuntime, settings: MonitorSettings) -> None:
     table = PeerTable()
-    with ServiceRuntime(args.name, bus_settings_from_args(args)) as rt, \
-            rt.bus.watch_alive(table.on_alive), rt.bus.subscribe(rt.keys.all_health, table.on_health):
-        next_report = time.monotonic() + args.period
+    with rt.bus.watch_alive(table.on_alive), rt.bus.subscribe(rt.keys.all_health, table.on_health):
+        next_report = time.monotonic() + settings.period_s
         while rt.sleep(0.1):
             if time.monotonic() >= next_report:
-                next_report += args.period
+                next_report += settings.period_s
                 for line in table.status_lines():
                     log.info("status %s", line)
-    return 0
+
+
+NODE = Node(
+    name="monitor", summary="Watch the services of one robot come and go and report their health.",
+    settings=MonitorSettings, run=_run, inputs=(Input("all_health", "callback"),), reads_liveliness=True,
+    instance_name="name",
+)
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    return run_node(NODE, argv)
 
 
 if __name__ == "__main__":

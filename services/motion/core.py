@@ -16,7 +16,8 @@ class MotionSettings(BaseModel):
 
     intrinsics: CameraIntrinsics = Field(default_factory=kinect_intrinsics, description="colour camera pinhole model")
     mount: CameraMount = Field(default_factory=CameraMount, description="camera-to-base extrinsics")
-    controller: ControllerSettings = Field(default_factory=ControllerSettings, description="gains, limits, safety")
+    controller: ControllerSettings = Field(default_factory=ControllerSettings, description="gains, limits, safety",
+                                           json_schema_extra={"cli": "flatten"})
     max_depth_m: float = Field(default=8.0, gt=0.0, description="depths beyond this are treated as invalid, m")
     behind_surface_m: float = Field(
         default=0.1, ge=0.0, le=0.5, description="body axis behind the seen surface (half the chest depth), m")

@@ -2,44 +2,51 @@
 
 from __future__ import annotations
 
-import argparse
+from collections.abc import Sequence
 from pathlib import Path
+
+from pydantic import BaseModel, ConfigDict, Field
 
 from services.pose.core import PoseCore, PoseSettings
 from services.pose.mapfile import load_outline
-from services.pose.service import BusPoseSource, PoseService, run_pose
-from shared.camera_args import add_camera_arguments, camera_from_args
+from services.pose.service import BusPoseSource, PoseService, SourceName, run_pose
+from shared.node import Input, Node, run_node
 from shared.runtime import ServiceRuntime
-from shared.settings import add_bus_arguments, bus_settings_from_args
 
 
-def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="pose", description=__doc__)
-    add_bus_arguments(parser)
-    add_camera_arguments(parser)
-    defaults = PoseSettings()
-    group = parser.add_argument_group("pose")
-    group.add_argument("--source", choices=("slam", "odometry", "truth"), default="slam",
-                       help="robot pose: SLAM pose, base odometry, or the simulator's truth (default %(default)s)")
-    group.add_argument("--match-tolerance", type=float, default=defaults.match_tolerance_s,
-                       help="s a track may lie outside the pose history (default %(default)s)")
-    group.add_argument("--route-map", type=Path, help="write the route map PNG here (periodically and at exit)")
-    group.add_argument("--route-map-every", type=float, default=10.0, help="s between route map updates")
-    group.add_argument("--map", type=Path, help="map YAML (the simulator's format) to draw under the routes")
-    return parser
+class PoseNodeSettings(BaseModel):
+    """The pose core's settings and where the robot pose and the route map come from and go."""
+
+    model_config = ConfigDict(frozen=True, extra="forbid")
+
+    pose: PoseSettings = Field(default_factory=PoseSettings, description="camera model, matching, routes",
+                               json_schema_extra={"cli": "flatten"})
+    source: SourceName = Field(default="slam", description="robot pose: SLAM pose, base odometry, or the "
+                                                           "simulator's truth")
+    route_map: Path | None = Field(default=None, description="write the route map PNG here (periodically, at exit)")
+    route_map_every_s: float = Field(default=10.0, gt=0.0, description="seconds between route map updates")
+    map: Path | None = Field(default=None, description="map YAML (the simulator's format) drawn under the routes")
 
 
-def main(argv: list[str] | None = None) -> int:
-    args = build_parser().parse_args(argv)
-    intrinsics, mount = camera_from_args(args)
-    settings = PoseSettings(intrinsics=intrinsics, mount=mount, match_tolerance_s=args.match_tolerance)
-    outline = load_outline(args.map) if args.map else None
-    with ServiceRuntime("pose", bus_settings_from_args(args)) as rt:
-        service = PoseService(PoseCore(settings))
-        run_pose(service, BusPoseSource(rt.bus, args.source), rt.bus, rt.stopping,
-                 route_map=args.route_map, outline=outline, route_map_every_s=args.route_map_every,
-                 counters=rt.counters)
-    return 0
+def _run(rt: ServiceRuntime, settings: PoseNodeSettings) -> None:
+    outline = load_outline(settings.map) if settings.map else None
+    service = PoseService(PoseCore(settings.pose))
+    run_pose(service, BusPoseSource(rt.bus, settings.source), rt.bus, rt.stopping,
+             route_map=settings.route_map, outline=outline, route_map_every_s=settings.route_map_every_s,
+             counters=rt.counters)
+
+
+NODE = Node(
+    name="pose", summary="The tracked person in the map frame (TargetPose) and the route map PNG.",
+    settings=PoseNodeSettings, run=_run,
+    inputs=(Input("tracks"), Input("slam_pose", "callback", optional=True),
+            Input("odometry", "callback", optional=True), Input("ground_truth", "callback", optional=True)),
+    outputs=("target_pose",),
+)
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    return run_node(NODE, argv)
 
 
 if __name__ == "__main__":

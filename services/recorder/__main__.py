@@ -1,41 +1,26 @@
-"""``python -m services.recorder --out rec.mcap [--keys EXPR ...]``"""
+"""``recorder``: record bus traffic to MCAP (``recorder --out rec.mcap [--keys EXPR,EXPR]``)."""
 
 from __future__ import annotations
 
-import argparse
-from pathlib import Path
+from collections.abc import Sequence
 
 from services.recorder.service import RecorderSettings, run_recorder
-from shared.recording.mcapfile import WriterSettings
+from shared.node import ANY_KEY, Input, Node, run_node
 from shared.runtime import ServiceRuntime
-from shared.settings import add_bus_arguments, bus_settings_from_args
 
 
-def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="recorder", description="Record bus traffic to MCAP.")
-    parser.add_argument("--out", type=Path, required=True, help="output .mcap file")
-    parser.add_argument("--keys", nargs="*", default=[],
-                        help="key expressions to record (default: humanfollow/<robot-id>/**)")
-    parser.add_argument("--chunk-size", type=int, default=256 * 1024, help="MCAP chunk size in bytes")
-    parser.add_argument("--flush-interval", type=float, default=0.05,
-                        help="seconds of data at most lost if the recorder is killed")
-    parser.add_argument("--compression", choices=("none", "zstd", "lz4"), default="none", help="chunk compression")
-    parser.add_argument("--max-size-mb", type=float, default=0.0,
-                        help="rotate to a new file after this size (0 = never)")
-    parser.add_argument("--max-duration", type=float, default=0.0, help="rotate after this many seconds (0 = never)")
-    parser.add_argument("--queue-size", type=int, default=512, help="messages buffered between bus and disk")
-    add_bus_arguments(parser)
-    return parser
+def _run(rt: ServiceRuntime, settings: RecorderSettings) -> int:
+    return run_recorder(rt.bus, settings, rt.stopping, rt.counters)
 
 
-def main(argv: list[str] | None = None) -> int:
-    args = build_parser().parse_args(argv)
-    writer = WriterSettings(path=args.out, chunk_size=args.chunk_size, flush_interval_s=args.flush_interval,
-                            compression=args.compression, max_bytes=round(args.max_size_mb * 1024 * 1024),
-                            max_duration_s=args.max_duration)
-    settings = RecorderSettings(writer=writer, key_exprs=tuple(args.keys), queue_size=args.queue_size)
-    with ServiceRuntime("recorder", bus_settings_from_args(args)) as rt:
-        return run_recorder(rt.bus, settings, rt.stopping, rt.counters)
+NODE = Node(
+    name="recorder", summary="Record bus traffic (any keys, default all of the robot) to an MCAP file.",
+    settings=RecorderSettings, run=_run, inputs=(Input(ANY_KEY, "callback", optional=True),),
+)
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    return run_node(NODE, argv)
 
 
 if __name__ == "__main__":

@@ -29,9 +29,11 @@ class RecorderSettings(BaseModel):
 
     model_config = ConfigDict(frozen=True, extra="forbid")
 
-    writer: WriterSettings = Field(description="output file, chunking, flushing, rotation")
+    writer: WriterSettings = Field(description="output file, chunking, flushing, rotation",
+                                   json_schema_extra={"cli": "flatten"})
     key_exprs: tuple[str, ...] = Field(
-        default=(), description="Zenoh key expressions (empty = everything of the robot)")
+        default=(), description="Zenoh key expressions, comma separated (empty = everything of the robot)",
+        json_schema_extra={"cli_name": "keys"})
     queue_size: int = Field(default=512, gt=0, description="messages buffered between the bus and the disk")
 
 

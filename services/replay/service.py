@@ -40,14 +40,16 @@ class ReplaySettings(BaseModel):
 
     model_config = ConfigDict(frozen=True, extra="forbid")
 
-    files: tuple[Path, ...] = Field(min_length=1, description="recording file(s), played in this order")
+    files: tuple[Path, ...] = Field(min_length=1, description="recording file(s), played in this order",
+                                    json_schema_extra={"cli": "positional"})
     rate: float = Field(default=1.0, ge=0, description="speed factor of the original timing (0 = no waiting)")
     lockstep: bool = Field(default=False, description="next frame only after the tracker answered the previous one")
     lockstep_timeout_s: float = Field(
         default=5.0, gt=0, description="lockstep: give up waiting for an answer after this")
     wait_subscribers_s: float = Field(
         default=10.0, ge=0, description="wait this long for subscribers before the first message")
-    exclude_keys: tuple[str, ...] = Field(default=(), description="recorded keys not to replay")
+    exclude_keys: tuple[str, ...] = Field(default=(), description="recorded keys not to replay, comma separated",
+                                          json_schema_extra={"cli_name": "exclude"})
 
 
 def _summary_channels(path: Path) -> dict[str, str] | None:

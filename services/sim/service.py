@@ -44,7 +44,9 @@ class SimServiceSettings(BaseModel):
 
     scenario: str = Field(default="short_disappearance", description="scenario name")
     seed: int = Field(default=1, ge=0, description="seed of everything random")
-    pacing: Pacing = Field(default="realtime", description="realtime, fast or lockstep")
+    pacing: Pacing = Field(default="realtime", json_schema_extra={"cli": "choice-flags"},
+                           description="realtime: sim time follows the wall clock; fast: as fast as possible; "
+                                       "lockstep: wait for the tracker's result of each frame (deterministic)")
     duration_s: float | None = Field(default=None, gt=0, description="sim seconds (default: the scenario's)")
     open_loop: bool = Field(default=False, description="drive the robot by the truth follower, ignore cmd_vel")
     lockstep_timeout_s: float = Field(default=2.0, gt=0, description="lockstep: longest wait for a track")
@@ -54,7 +56,8 @@ class SimServiceSettings(BaseModel):
                                            description="lockstep: wait for a command after the track")
     contact_sheet: Path | None = Field(default=None, description="write a contact sheet PNG here")
     video: Path | None = Field(default=None, description="write an MP4 of the camera here")
-    sim: SimSettings = Field(default=SimSettings(), description="simulator settings")
+    sim: SimSettings = Field(default=SimSettings(), description="simulator settings",
+                             json_schema_extra={"cli": "flatten"})
 
 
 class Watchers:

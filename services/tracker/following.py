@@ -53,7 +53,8 @@ class FollowingSettings(BaseModel):
     model_config = ConfigDict(frozen=True, extra="forbid")
 
     credibility: CredibilitySettings = Field(
-        default_factory=CredibilitySettings, description="PSR / PSR_Aver / depth / PL constants"
+        default_factory=CredibilitySettings, description="PSR / PSR_Aver / depth / PL constants",
+        json_schema_extra={"cli": "flatten"},
     )
     high_confidence_update: bool = Field(
         default=True,

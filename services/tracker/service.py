@@ -29,7 +29,7 @@ from contextlib import ExitStack
 from typing import Self
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 from services.tracker.following import BoxXYWH, Following, FrameVerdict
 from shared.runtime import ServiceRuntime
@@ -52,6 +52,14 @@ class AdapterSettings(BaseModel):
     init_wait_s: float = Field(
         default=1.0, ge=0.0, description="how long an init waits for its frame before using the newest")
     poll_timeout_s: float = Field(default=0.1, gt=0.0, description="wait for a frame per loop turn")
+
+    @model_validator(mode="after")
+    def _one_start(self) -> AdapterSettings:
+        if self.init_box is not None and self.init_from_groundtruth:
+            raise ValueError("give either init_box or init_from_groundtruth, not both")
+        if self.init_box is not None and (self.init_box[2] <= 0 or self.init_box[3] <= 0):
+            raise ValueError(f"init_box width and height must be positive, got {self.init_box}")
+        return self
 
 
 class _PendingInit(BaseModel):

@@ -47,7 +47,8 @@ class WriterSettings(BaseModel):
 
     model_config = ConfigDict(frozen=True, extra="forbid")
 
-    path: Path = Field(description="first output file; rotated files get -0001, -0002 ... suffixes")
+    path: Path = Field(description="first output file; rotated files get -0001, -0002 ... suffixes",
+                       json_schema_extra={"cli_name": "out"})
     chunk_size: int = Field(default=256 * 1024, gt=0, description="bytes buffered per MCAP chunk before it is written")
     flush_interval_s: float = Field(default=0.05, gt=0, description="max age of unflushed data (lost on SIGKILL)")
     compression: Literal["none", "zstd", "lz4"] = Field(default="none", description="chunk compression")

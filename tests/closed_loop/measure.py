@@ -39,7 +39,7 @@ def _fmt(value: float | None, scale: float = 1.0, digits: int = 2) -> str:
 def measure(scenario: str, pacing: str, open_loop: bool, workdir: Path, keep: Path | None = None,
             sets: tuple[str, ...] = ()) -> str:
     """One table row for ``scenario``; with ``keep``, the streams (pickle) and logs are kept there."""
-    args = [f"--{pacing}"] + (["--lockstep-timeout", "0.5"] if pacing == "lockstep" else [])
+    args = [f"--{pacing}"] + (["--lockstep-timeout-s", "0.5"] if pacing == "lockstep" else [])
     args += ["--open-loop"] if open_loop else []
     with running_graph(free_tcp_port(), workdir, sets) as (graph, watch):
         with graph.sim(scenario, *args) as sim:

@@ -52,7 +52,7 @@ LOCKSTEP_TIMEOUT_S = 0.5
 def run_scenario(port: int, workdir: Path, scenario: str) -> tuple[Streams, str]:
     """The whole scenario closed loop; the watch's streams and the logs (for failure messages)."""
     with running_graph(port, workdir) as (graph, watch):
-        with graph.sim(scenario, "--lockstep", "--lockstep-timeout", str(LOCKSTEP_TIMEOUT_S)) as sim:
+        with graph.sim(scenario, "--lockstep", "--lockstep-timeout-s", str(LOCKSTEP_TIMEOUT_S)) as sim:
             budget = 20.0 + 3.0 * get_scenario(scenario).duration_s
             sim.process.wait(budget)
         streams = watch.snapshot()

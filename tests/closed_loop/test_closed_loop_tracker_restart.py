@@ -31,8 +31,8 @@ LOCKSTEP_TIMEOUT_S = 0.5
 
 def test_killed_tracker_stops_the_robot_and_its_restart_resumes_following(free_port: int, tmp_path: Path) -> None:
     with running_graph(free_port, tmp_path) as (graph, watch):
-        with graph.sim("short_disappearance", "--lockstep", "--lockstep-timeout", str(LOCKSTEP_TIMEOUT_S),
-                       "--duration", "8") as sim:
+        with graph.sim("short_disappearance", "--lockstep", "--lockstep-timeout-s", str(LOCKSTEP_TIMEOUT_S),
+                       "--duration-s", "8") as sim:
             following_at = watch.wait_for_command(follows, timeout=60.0, after=0.0)
             assert following_at is not None, f"the robot never started following:\n{graph.output()}"
             time.sleep(0.3)

@@ -47,7 +47,7 @@ def gone(pid: int) -> bool:
 
 
 def test_launcher_restarts_a_killed_service_and_stops_everything(tmp_path: Path, free_port: int) -> None:
-    profiles = write_profiles(tmp_path, "      monitor: {args: [--period, '0.5']}\n")
+    profiles = write_profiles(tmp_path, "      monitor: {args: [--period-s, '0.5']}\n")
     with ServiceProcess("deploy.launcher", "up", "test", "--profiles", str(profiles),
                         "--port", str(free_port), "--grace", "3") as launcher:
         router_pid = pid_of(launcher, "router")
@@ -82,7 +82,7 @@ def test_launcher_restarts_a_killed_service_and_stops_everything(tmp_path: Path,
 
 
 def test_a_killed_router_is_restarted_and_services_reconnect(tmp_path: Path, free_port: int) -> None:
-    profiles = write_profiles(tmp_path, "      monitor: {args: [--period, '0.5']}\n"
+    profiles = write_profiles(tmp_path, "      monitor: {args: [--period-s, '0.5']}\n"
                                         "      other: {module: services.monitor, args: [--name, other]}\n")
     with ServiceProcess("deploy.launcher", "up", "test", "--profiles", str(profiles),
                         "--port", str(free_port), "--grace", "3") as launcher:
@@ -102,7 +102,7 @@ def test_a_killed_router_is_restarted_and_services_reconnect(tmp_path: Path, fre
 def test_launcher_runs_services_over_tls_with_passwords_by_configuration_only(
         tmp_path: Path, free_port: int) -> None:
     configs = write_secure_configs(tmp_path)
-    profiles = write_profiles(tmp_path, "      monitor: {args: [--period, '0.5']}\n")
+    profiles = write_profiles(tmp_path, "      monitor: {args: [--period-s, '0.5']}\n")
     with ServiceProcess("deploy.launcher", "up", "test", "--profiles", str(profiles),
                         "--port", str(free_port), "--transport", "tls",
                         "--router-config", str(configs.router),

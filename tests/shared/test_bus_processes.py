@@ -16,10 +16,10 @@ pytestmark = pytest.mark.integration
 
 def test_peers_exchange_health_and_see_each_other_die(free_port: int) -> None:
     endpoint = f"tcp/127.0.0.1:{free_port}"
-    with ServiceProcess("services.monitor", "--name", "alpha", "--period", "0.5",
+    with ServiceProcess("services.monitor", "--name", "alpha", "--period-s", "0.5",
                         "--listen", endpoint) as alpha:
         alpha.wait_for(r"alpha: running", 20)
-        with ServiceProcess("services.monitor", "--name", "beta", "--period", "0.5",
+        with ServiceProcess("services.monitor", "--name", "beta", "--period-s", "0.5",
                             "--connect", endpoint) as beta:
             alpha.wait_for(r"peer beta alive", 20)
             beta.wait_for(r"peer alpha alive", 20)

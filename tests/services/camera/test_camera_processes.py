@@ -124,7 +124,7 @@ def test_lockstep_delivers_all_300_frames_in_order_on_a_loaded_machine(tmp_path,
         ready.wait(5)
         burners = [subprocess.Popen([sys.executable, "-c", "while True: pass"]) for _ in range(2)]
         try:
-            with ServiceProcess("services.replay", str(recording), "--lockstep", "--lockstep-timeout", "10",
+            with ServiceProcess("services.replay", str(recording), "--lockstep", "--lockstep-timeout-s", "10",
                                 "--connect", endpoint) as replay:
                 code = _exit_code(replay, 240)
         finally:

@@ -145,7 +145,7 @@ def test_killing_the_tracker_stops_the_robot_and_a_restart_resumes_following(
     endpoint, env = graph
     with Watch(endpoint, env["HF_ROBOT_ID"]) as watch, start("services.motion", env) as motion:
         tracker = start("services.tracker", env, "--init-from-groundtruth")
-        sim = ServiceProcess("services.sim", "--scenario", "indoor_route", "--realtime", "--duration", "40", env=env)
+        sim = ServiceProcess("services.sim", "--scenario", "indoor_route", "--realtime", "--duration-s", "40", env=env)
         try:
             following = lambda c: c.reason in ("following", "limit") and moving(c, 1e-3)  # noqa: E731
             watch.wait_for_command(following, timeout=30)

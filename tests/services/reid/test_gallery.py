@@ -123,12 +123,12 @@ def test_cli_export_and_import_round_trip(tmp_path: Path) -> None:
     stored = tmp_path / "stored.npz"
     save_gallery(Gallery("p7", _unit(np.random.default_rng(7), 4), sha), stored)
     exported = tmp_path / "out" / "p7.npz"
-    assert main(["--gallery", str(stored), "--export-gallery", str(exported)]) == 0
+    assert main(["export-gallery", str(exported), "--gallery", str(stored)]) == 0
     imported = tmp_path / "robot2" / "gallery.npz"
-    assert main(["--gallery", str(imported), "--import-gallery", str(exported)]) == 0
+    assert main(["import-gallery", str(exported), "--gallery", str(imported)]) == 0
     np.testing.assert_array_equal(load_gallery(imported, sha).embeddings,
                                   load_gallery(stored, sha).embeddings)
     (tmp_path / "bad.npz").write_bytes(b"junk")
-    assert main(["--gallery", str(imported), "--import-gallery", str(tmp_path / "bad.npz")]) == 1
+    assert main(["import-gallery", str(tmp_path / "bad.npz"), "--gallery", str(imported)]) == 1
     assert load_gallery(imported, sha).person_id == "p7"  # a failed import changes nothing
     assert oct(imported.stat().st_mode & 0o777) == "0o600"  # biometric data: owner only

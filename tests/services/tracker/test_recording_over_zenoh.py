@@ -48,7 +48,7 @@ def test_every_recorded_frame_gets_a_track_or_is_counted(tmp_path: Path, free_po
             frames = recorded_frames(recording, bus.keys.frames.key)
             replay = subprocess.run(
                 [sys.executable, "-m", "services.replay", str(recording), "--lockstep",
-                 "--lockstep-timeout", "2", "--connect", endpoint],
+                 "--lockstep-timeout-s", "2", "--connect", endpoint],
                 cwd=ROOT, timeout=240, capture_output=True, text=True)
             assert replay.returncode == 0, replay.stdout + replay.stderr
             tracker.wait_for(r"running", 5)

@@ -207,11 +207,13 @@ def test_failed_init_is_counted_and_the_old_target_kept() -> None:
 
 
 def test_command_line() -> None:
-    from services.tracker.__main__ import build_parser
+    from services.tracker.__main__ import NODE
+    from shared.node import settings_of
 
-    args = build_parser().parse_args(["--init-box", "1,2,30,40", "--t-lost", "2.5", "--no-high-confidence-update"])
-    assert args.init_box == (1.0, 2.0, 30.0, 40.0) and args.t_lost == 2.5 and args.no_high_confidence_update
-    for bad in (["--init-box", "1,2,3"], ["--init-box", "1,2,0,4"], ["--t-lost", "0"],
+    settings = settings_of(NODE, ["--init-box", "1,2,30,40", "--t-lost-s", "2.5", "--no-high-confidence-update"])
+    assert settings.adapter.init_box == (1.0, 2.0, 30.0, 40.0)
+    assert settings.following.credibility.t_lost_s == 2.5 and not settings.following.high_confidence_update
+    for bad in (["--init-box", "1,2,3"], ["--init-box", "1,2,0,4"], ["--t-lost-s", "0"],
                 ["--init-box", "1,2,3,4", "--init-from-groundtruth"]):
         with pytest.raises(SystemExit):
-            build_parser().parse_args(bad)
+            settings_of(NODE, bad)
