@@ -12,13 +12,14 @@ stopped service never leaves a session open (which would hang the interpreter at
 
 from __future__ import annotations
 
+import collections
 import logging
 import signal
 import sys
 import threading
 import time
 from contextlib import ExitStack
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from types import FrameType
 from typing import Literal
 
@@ -37,12 +38,25 @@ HealthState = Literal["starting", "running", "degraded", "stopping"]
 
 @dataclass
 class Counters:
-    """Frame counters reported in ``Health``; the service loop increments them."""
+    """Frame counters reported in ``Health``; the service loop increments them.
+
+    ``rejected_kinds`` splits ``rejected`` by the kind of fault (``shared.plausibility``), so a
+    monitor can tell a flood of tiny boxes from a stale stream; ``Health.detail`` lists it.
+    """
 
     frames_in: int = 0
     frames_out: int = 0
     dropped: int = 0
     rejected: int = 0
+    rejected_kinds: collections.Counter[str] = field(default_factory=collections.Counter)
+
+
+def rejection_summary(counters: Counters, undecodable: int = 0) -> str:
+    """``rejected box-too-small=3 undecodable=1``, or "" when nothing was rejected."""
+    kinds = dict(sorted(counters.rejected_kinds.items()))
+    if undecodable:
+        kinds["undecodable"] = undecodable
+    return "rejected " + " ".join(f"{kind}={n}" for kind, n in kinds.items()) if kinds else ""
 
 
 class ServiceRuntime:
@@ -89,9 +103,11 @@ class ServiceRuntime:
     def health(self) -> Health:
         self._seq += 1
         rejected = self.counters.rejected + self.bus.rejected
+        summary = rejection_summary(self.counters, self.bus.rejected)
+        detail = "; ".join(part for part in (self._detail, summary) if part)
         return Health(stamp_ns=time.time_ns(), seq=self._seq, service=self.name, state=self._state,
                       frames_in=self.counters.frames_in, frames_out=self.counters.frames_out,
-                      dropped=self.counters.dropped, rejected=rejected, detail=self._detail)
+                      dropped=self.counters.dropped, rejected=rejected, detail=detail)
 
     def _health_loop(self) -> None:
         with self.bus.publisher(self.bus.keys.health(self.name)) as publisher:

@@ -3,7 +3,9 @@
 Publishes per frame, at the scenario's sim rate: ``RGBDFrame`` on ``keys.frames``, ``GroundTruth``
 on ``keys.ground_truth``, ``RobotPose`` on ``keys.odometry`` (odom frame, drifting) and on
 ``keys.slam_pose`` (map frame, small noise). Consumes ``VelocityCommand`` on ``keys.cmd_vel``
-(closed loop; ignored with ``open_loop``).
+(closed loop; ignored with ``open_loop``), each through the command guard
+(``shared.command_guard``): one command source, speeds within ``command_guard.limits``;
+refused commands give the base zero and are counted in ``Health``.
 
 Pacing: ``realtime`` sleeps so sim time follows the wall clock; ``fast`` runs as fast as it can;
 ``lockstep`` runs as fast as the tracker: after publishing frame k it waits (up to
@@ -27,8 +29,10 @@ from services.sim.scenarios import get_scenario
 from services.sim.simulation import SimSettings, SimStep, Simulation
 from services.sim.viewer import ContactSheet, Video
 from shared.bus import ZenohBus
+from shared.command_guard import GuardedBase, GuardSettings
 from shared.delivery import Queue
 from shared.membus import MemoryBus
+from shared.plausibility import Rejections
 from shared.runtime import Counters
 from shared.schemas import TargetTrack, VelocityCommand
 
@@ -55,6 +59,8 @@ class SimServiceSettings(BaseModel):
     contact_sheet: Path | None = Field(default=None, description="write a contact sheet PNG here")
     video: Path | None = Field(default=None, description="write an MP4 of the camera here")
     sim: SimSettings = Field(default=SimSettings(), description="simulator settings")
+    command_guard: GuardSettings = Field(default_factory=GuardSettings,
+                                         description="one command source, limits of the simulated base")
 
 
 class Watchers:
@@ -79,12 +85,13 @@ class Watchers:
             log.info("video written to %s", self.video.path)
 
 
-def apply_commands(sim: Simulation, commands: list[VelocityCommand]) -> int:
-    """Feed received commands to the base (newest wins); returns how many were used."""
+def apply_commands(sim: Simulation, commands: list[VelocityCommand], guard: GuardedBase | None = None) -> int:
+    """Feed received commands to the base (newest wins) through ``guard``; returns how many were used."""
     used = 0
     for cmd in commands:
         try:
-            sim.command(cmd.linear, cmd.angular)
+            linear, angular = (cmd.linear, cmd.angular) if guard is None else guard.speeds(cmd)
+            sim.command(linear, angular)
             used += 1
         except ValueError as error:
             log.error("velocity command refused: %s", error)
@@ -99,6 +106,7 @@ def run(bus: ZenohBus | MemoryBus, settings: SimServiceSettings, stopping: threa
     sim = Simulation(scenario, settings.seed, settings.sim, closed_loop=not settings.open_loop)
     total = sim.frame_count if settings.duration_s is None else int(round(settings.duration_s * settings.sim.fps))
     watchers = Watchers(settings)
+    guard = GuardedBase(settings.command_guard, Rejections(counters, log))
     published = 0
     with bus.publisher(keys.frames) as frames, bus.publisher(keys.ground_truth) as truths, \
             bus.publisher(keys.odometry) as odometry, bus.publisher(keys.slam_pose) as slam, \
@@ -111,7 +119,7 @@ def run(bus: ZenohBus | MemoryBus, settings: SimServiceSettings, stopping: threa
             while published < total and not stopping.is_set():
                 received = commands.drain()
                 if not settings.open_loop:
-                    used = apply_commands(sim, received)
+                    used = apply_commands(sim, received, guard)
                     if counters is not None:
                         counters.frames_in += used
                 step = sim.step()
@@ -130,7 +138,7 @@ def run(bus: ZenohBus | MemoryBus, settings: SimServiceSettings, stopping: threa
                 elif settings.pacing == "lockstep":
                     timeout = settings.lockstep_timeout_s if tracking else settings.lockstep_startup_wait_s
                     tracking = _wait_for_track(tracks, step.index, timeout, stopping) or tracking
-                    _wait_for_command(commands, sim, settings, counters)
+                    _wait_for_command(commands, sim, settings, counters, guard)
         finally:
             watchers.close()
     log.info("published %d frames of %s (seed %d)", published, settings.scenario, settings.seed)
@@ -153,12 +161,12 @@ def _wait_for_track(tracks: Queue[TargetTrack], frame_seq: int, timeout_s: float
 
 
 def _wait_for_command(commands: Queue[VelocityCommand], sim: Simulation, settings: SimServiceSettings,
-                      counters: Counters | None) -> None:
+                      counters: Counters | None, guard: GuardedBase) -> None:
     """Lockstep: give the controller a moment to answer the new track."""
     if settings.open_loop or settings.lockstep_command_wait_s <= 0:
         return
     command = commands.get(timeout=settings.lockstep_command_wait_s)
     if command is not None:
-        used = apply_commands(sim, [command])
+        used = apply_commands(sim, [command], guard)
         if counters is not None:
             counters.frames_in += used

@@ -16,6 +16,13 @@ the service never sees them). A ``seq`` that goes back means the source restarte
 counted then. Frames that arrive before any target is known are counted as dropped too (nothing
 to track); frames the tracker cannot process are logged and counted as rejected, and the loop
 goes on. So every frame a source numbered is a TargetTrack, dropped, or rejected.
+
+Bad input is refused at the door and counted per kind in ``Health`` (``shared.plausibility``):
+a frame whose size or intrinsics are implausible or change mid-stream (``shared.frame_gate``;
+the tracker goes on with the next good frames), a frame older than ``freshness.max_age_s`` by its
+capture stamp (``shared.freshness``; checked when it is read and again before its track is
+published, so a freeze mid-frame publishes nothing stale), and an init whose box is not inside
+the image or smaller than ``boxes.min_size_px`` (the old target stays).
 """
 
 from __future__ import annotations
@@ -32,6 +39,9 @@ import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
 
 from services.tracker.following import BoxXYWH, Following, FrameVerdict
+from shared.frame_gate import FrameGate, FrameLimits
+from shared.freshness import CaptureClock, FreshnessSettings
+from shared.plausibility import BoxLimits, Implausible, Rejections, check_box
 from shared.runtime import ServiceRuntime
 from shared.schemas import Ack, Box, Reacquired, RGBDFrame, TargetInit, TargetTrack
 
@@ -52,6 +62,10 @@ class AdapterSettings(BaseModel):
     init_wait_s: float = Field(
         default=1.0, ge=0.0, description="how long an init waits for its frame before using the newest")
     poll_timeout_s: float = Field(default=0.1, gt=0.0, description="wait for a frame per loop turn")
+    boxes: BoxLimits = Field(default_factory=BoxLimits, description="what an init box must satisfy")
+    frames: FrameLimits = Field(default_factory=FrameLimits, description="what a frame must satisfy")
+    freshness: FreshnessSettings = Field(default_factory=lambda: FreshnessSettings(max_age_s=1.0),
+                                         description="frames older than max_age_s (capture stamp) are skipped")
 
 
 class _PendingInit(BaseModel):
@@ -80,6 +94,9 @@ class TrackerService:
         self.missed_frames = 0
         self._last_frame_seq: int | None = None
         self.ignored_reacquired = 0
+        self.rejections = Rejections(rt.counters, log)
+        self._gate = FrameGate(settings.frames)
+        self._frame_clock = CaptureClock(settings.freshness)
         self._stack = ExitStack()
         if settings.init_box is not None:
             x, y, w, h = settings.init_box
@@ -111,10 +128,10 @@ class TrackerService:
         """The operator's queryable: check the box against the image size, queue it, acknowledge."""
         self._ack_seq += 1
         size = self._image_size
-        if size is not None and not _box_overlaps_image(init.box, size):
-            detail = f"box {init.box} lies outside the {size[1]}x{size[0]} image"
-            log.warning("operator init refused: %s", detail)
-            return Ack(stamp_ns=time.time_ns(), seq=self._ack_seq, ok=False, detail=detail)
+        problem = None if size is None else check_box(init.box, (size[1], size[0]), self.settings.boxes)
+        if problem is not None:
+            self.rejections.reject(problem, what=f"init from {init.source}")
+            return Ack(stamp_ns=time.time_ns(), seq=self._ack_seq, ok=False, detail=str(problem))
         self._queue_init(init)
         return Ack(stamp_ns=time.time_ns(), seq=self._ack_seq, ok=True,
                    detail=f"tracking starts on frame {init.frame_seq} or the newest after it")
@@ -168,6 +185,8 @@ class TrackerService:
         received = self._clock()
         self.rt.counters.frames_in += 1
         self._count_gap(frame.seq)
+        if not self._admit(frame, received):
+            return None
         try:
             track = self.process(frame, received)
         except Exception:  # a bad frame must not stop the service; logged in full with its traceback
@@ -180,6 +199,19 @@ class TrackerService:
             self.rt.counters.frames_out += 1
         return track
 
+    def _admit(self, frame: RGBDFrame, received_s: float) -> bool:
+        """The frame gate and the freshness check; a refused frame is counted and skipped."""
+        problem = self._gate.check(frame)
+        if problem is None:
+            judged = self._frame_clock.judge(frame.stamp_ns, received_s)
+            if not judged.accepted:
+                problem = Implausible(f"frame-{judged.verdict}",
+                                      f"frame {frame.seq} is {judged.age_s:.3f} s old by its capture stamp "
+                                      f"(limit {self.settings.freshness.max_age_s:g} s)")
+        if problem is not None:
+            self.rejections.reject(problem, what=f"frame {frame.seq}")
+        return problem is None
+
     def _count_gap(self, seq: int) -> None:
         last, self._last_frame_seq = self._last_frame_seq, seq
         if last is not None and seq > last + 1:
@@ -188,13 +220,23 @@ class TrackerService:
             log.info("frame seq went back from %d to %d: the source restarted", last, seq)
 
     def process(self, frame: RGBDFrame, received_s: float) -> TargetTrack | None:
-        self._image_size = frame.rgb.shape[:2]
+        size = frame.rgb.shape[:2]
+        if self._image_size is not None and size != self._image_size and self.following.active:
+            log.warning("the camera restarted with %dx%d frames: the target (in %dx%d pixels) is dropped",
+                        size[1], size[0], self._image_size[1], self._image_size[0])
+            self.following.stop()
+        self._image_size = size
         self._remember(frame)
         due = self._take_init(frame)
         verdict: FrameVerdict | None = None
         if due is not None:
             init, image = due
             on_this_frame = image is frame.rgb
+            problem = check_box(init.box, (size[1], size[0]), self.settings.boxes)
+            if problem is not None:
+                self.rejections.reject(problem, what=f"init from {init.source}")
+                due = None
+        if due is not None:
             try:
                 started = self.following.start(image, _xywh(init.box),
                                                frame.depth if on_this_frame else None,
@@ -226,7 +268,13 @@ class TrackerService:
             while len(self._history) > self.settings.frame_history:
                 self._history.popitem(last=False)
 
-    def _publish(self, frame: RGBDFrame, verdict: FrameVerdict, received_s: float) -> TargetTrack:
+    def _publish(self, frame: RGBDFrame, verdict: FrameVerdict, received_s: float) -> TargetTrack | None:
+        age = self._frame_clock.age_s(frame.stamp_ns, self._clock())
+        if age > self.settings.freshness.max_age_s:  # the process stalled while tracking this frame
+            self.rejections.reject(Implausible("frame-stale", f"frame {frame.seq} was {age:.3f} s old when its "
+                                                              "track was ready: not published"),
+                                   what=f"track of frame {frame.seq}")
+            return None
         self._seq += 1
         track = verdict.to_track(stamp_ns=frame.stamp_ns, seq=self._seq, frame_seq=frame.seq,
                                  frame_id=frame.frame_id,
@@ -237,11 +285,6 @@ class TrackerService:
 
 def _xywh(box: Box) -> BoxXYWH:
     return (box.x, box.y, box.w, box.h)
-
-
-def _box_overlaps_image(box: Box, size: tuple[int, int]) -> bool:
-    height, width = size
-    return box.x < width and box.y < height and box.x + box.w > 0 and box.y + box.h > 0
 
 
 def run(rt: ServiceRuntime, following: Following, settings: AdapterSettings) -> None:

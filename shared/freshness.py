@@ -1,0 +1,124 @@
+"""How old is a message? Judged by its capture stamp against the consumer's estimate of that clock.
+
+A message's ``stamp_ns`` is the capture time of its data in the *source's* clock: the wall clock
+of a real camera, or sim time for the simulator, which in lockstep runs slower or faster than
+the wall clock (it waits for the tracker on every frame). A consumer cannot compare such stamps
+with its own clock directly, and judging by arrival alone would trust a frame that sat in a
+buffer for 12 s while a process was frozen.
+
+:class:`CaptureClock` estimates "now" in the source's clock as *the stamp of the newest message
+it accepted, plus the host monotonic time since that message arrived*:
+
+    now_capture(t) = stamp_ref + (t - arrived_ref)
+    age(message)   = now_capture(arrival) - stamp
+
+So a message's age is how much longer it took to arrive than the capture time it claims has
+passed since the reference message: ~0 for a live stream whatever its clock domain, and the
+length of the freeze for a backlog delivered after one. The reference moves only to messages that
+are accepted, so a backlog of old messages stays old however many of them arrive. Lockstep runs
+still work: between two consecutive frames sim time advances by one frame period while the host
+waits for the tracker; the difference (the tracker's time per frame) is the age, and the reference
+moves on with every accepted frame, so the error never accumulates.
+
+A message stamped more than ``max_ahead_s`` ahead of the estimate is refused too (a forged stamp
+far in the future would otherwise make every real message look stale). While messages are being
+refused, the reference moves to the newest of them in two cases:
+
+- *a paused or slowed source*: over the refused messages (at least ``slow_source_span_s`` of host
+  time), the source's clock advanced by less than ``slow_source_ratio`` of the host time. A
+  simulator in lockstep that waited for a slow tracker does that; a backlog does the opposite (it
+  arrives faster than its stamps advance), and a stream that is late by a constant delay advances
+  at the host's rate, so both stay refused;
+- *a clock jump*: everything was refused for ``resync_after_s`` (a restarted source starts at 0).
+
+What it cannot see: a stream whose delay grows by less than ``max_age_s`` per message looks like a
+slow source. Latest-only subscriptions keep such a backlog from building up in the consumer itself.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Literal
+
+from pydantic import BaseModel, ConfigDict, Field
+
+Verdict = Literal["fresh", "stale", "ahead", "resync"]
+
+
+class FreshnessSettings(BaseModel):
+    """Limits of :class:`CaptureClock`."""
+
+    model_config = ConfigDict(frozen=True, extra="forbid")
+
+    max_age_s: float = Field(default=0.5, gt=0.0, description="older messages (by capture stamp) are refused, s")
+    max_ahead_s: float = Field(
+        default=2.0, gt=0.0, description="messages stamped further ahead of the estimated clock are refused, s")
+    resync_after_s: float = Field(
+        default=3.0, gt=0.0, description="after refusing everything this long, restart the clock estimate, s")
+    slow_source_ratio: float = Field(
+        default=0.8, gt=0.0, lt=1.0, description="refused messages whose clock runs slower than this share of "
+        "host time come from a paused source (lockstep): the estimate follows them")
+    slow_source_span_s: float = Field(
+        default=0.3, gt=0.0, description="host time the slow-source rule needs to judge the clock rate, s")
+
+
+@dataclass(frozen=True)
+class Judgement:
+    verdict: Verdict
+    age_s: float
+    """Estimated age at arrival (negative: stamped ahead of the estimate)."""
+
+    @property
+    def accepted(self) -> bool:
+        return self.verdict in ("fresh", "resync")
+
+
+class CaptureClock:
+    """The estimate of one stream's capture clock, and the freshness judgement of its messages."""
+
+    def __init__(self, settings: FreshnessSettings) -> None:
+        self.settings = settings
+        self._stamp_ref: int | None = None
+        self._arrived_ref = 0.0
+        self._first_refused: tuple[int, float] | None = None
+        self.resyncs = 0
+
+    def now_ns(self, host_s: float) -> int | None:
+        """The estimated capture-clock time at host monotonic time ``host_s`` (None before any message)."""
+        if self._stamp_ref is None:
+            return None
+        return self._stamp_ref + int((host_s - self._arrived_ref) * 1e9)
+
+    def age_s(self, stamp_ns: int, host_s: float) -> float:
+        """Age of a capture stamp at host time ``host_s`` (0 before any message)."""
+        now = self.now_ns(host_s)
+        return 0.0 if now is None else (now - stamp_ns) / 1e9
+
+    def judge(self, stamp_ns: int, arrived_s: float) -> Judgement:
+        """Judge a message that arrived at host monotonic time ``arrived_s``; accepted ones move the reference."""
+        s = self.settings
+        if self._stamp_ref is None:
+            self._accept(stamp_ns, arrived_s)
+            return Judgement("fresh", 0.0)
+        age = self.age_s(stamp_ns, arrived_s)
+        if -s.max_ahead_s <= age <= s.max_age_s:
+            if stamp_ns >= self._stamp_ref:
+                self._accept(stamp_ns, arrived_s)
+            else:
+                self._first_refused = None  # fresh, but older than the reference: keep the reference
+            return Judgement("fresh", age)
+        if self._first_refused is None:
+            self._first_refused = (stamp_ns, arrived_s)
+        first_stamp, first_arrived = self._first_refused
+        span = arrived_s - first_arrived
+        slow = span >= s.slow_source_span_s and (stamp_ns - first_stamp) / 1e9 < s.slow_source_ratio * span
+        if slow or span >= s.resync_after_s:
+            self.resyncs += 1
+            self._accept(stamp_ns, arrived_s)
+            return Judgement("resync", age)
+        return Judgement("stale" if age > 0 else "ahead", age)
+
+    def _accept(self, stamp_ns: int, arrived_s: float) -> None:
+        self._stamp_ref = stamp_ns
+        self._arrived_ref = arrived_s
+        self._first_refused = None
