@@ -1,4 +1,11 @@
-"""Motion core: TargetTrack -> position in ``base_link`` -> follow controller. No I/O."""
+"""Motion core: TargetTrack -> position in ``base_link`` -> follow controller. No I/O.
+
+A track is first *admitted* (:meth:`MotionCore.admit`): plausible (``shared.plausibility``:
+finite, centre inside the image, depth within the sensor range) and fresh by its capture stamp
+(``shared.freshness``, limit ``controller.stale_after_s``). The controller then times the track
+from its estimated capture time, not from its arrival, so motion never acts on a track older
+than its staleness limit, however late it was delivered.
+"""
 
 from __future__ import annotations
 
@@ -6,6 +13,8 @@ from pydantic import BaseModel, ConfigDict, Field
 
 from services.motion.controller import ControllerSettings, ControlOutput, FollowController, Observation
 from services.motion.geometry import CameraMount, PlanarPoint, kinect_intrinsics, target_in_base
+from shared.freshness import CaptureClock, FreshnessSettings
+from shared.plausibility import Implausible, TrackLimits, check_track
 from shared.schemas import CameraIntrinsics, TargetTrack
 
 
@@ -21,6 +30,11 @@ class MotionSettings(BaseModel):
     behind_surface_m: float = Field(
         default=0.1, ge=0.0, le=0.5, description="body axis behind the seen surface (half the chest depth), m")
     rate_hz: float = Field(default=20.0, ge=5.0, le=200.0, description="minimum command rate (heartbeat), Hz")
+    max_rate_hz: float = Field(
+        default=50.0, ge=5.0, le=500.0,
+        description="maximum command rate, Hz: tracks arriving faster wait (the newest counts), so a flood "
+        "of tracks cannot flood the base")
+    tracks: TrackLimits = Field(default_factory=TrackLimits, description="what a track must satisfy to be used")
 
 
 class MotionCore:
@@ -30,6 +44,20 @@ class MotionCore:
         self.settings = settings
         self.controller = FollowController(settings.controller)
         self.rejected_tracks = 0
+        self.clock = CaptureClock(FreshnessSettings(max_age_s=settings.controller.stale_after_s))
+
+    def admit(self, track: TargetTrack, arrived_s: float) -> tuple[Implausible | None, float]:
+        """Whether the track may be used, and its age by capture stamp when it arrived (>= 0)."""
+        size = (self.settings.intrinsics.width, self.settings.intrinsics.height)
+        problem = check_track(track, size, self.settings.tracks)
+        if problem is not None:
+            return problem, 0.0
+        judged = self.clock.judge(track.stamp_ns, arrived_s)
+        if not judged.accepted:
+            return Implausible(f"track-{judged.verdict}",
+                               f"track {track.seq} (frame {track.frame_seq}) is {judged.age_s:.3f} s old by its "
+                               f"capture stamp (limit {self.settings.controller.stale_after_s:g} s)"), judged.age_s
+        return None, max(0.0, judged.age_s)
 
     def position_of(self, track: TargetTrack) -> PlanarPoint | None:
         """The tracked person's floor position in ``base_link`` (None without a valid depth)."""
@@ -38,7 +66,7 @@ class MotionCore:
         return target_in_base(u, v, track.depth_m, s.intrinsics, s.mount, s.max_depth_m, s.behind_surface_m)
 
     def on_track(self, track: TargetTrack, received_s: float) -> PlanarPoint | None:
-        """Take one tracker result received at host monotonic time ``received_s``."""
+        """Take one tracker result captured at host monotonic time ``received_s`` (arrival minus its age)."""
         position = self.position_of(track)
         if position is None and track.pl == 0:
             self.rejected_tracks += 1

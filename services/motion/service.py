@@ -3,8 +3,9 @@
 A command is published immediately on every new track (so frame-to-command latency is the
 tracker's plus a few ms, not half a control period) and, between tracks, at least every
 ``1 / rate_hz`` s (the heartbeat: zeros included, with the reason), so a base can treat silence
-as failure. Freshness is judged on this host's monotonic clock at the time a track is read; the
-tracks' capture stamps (camera or simulator clock) are only compared with each other.
+as failure -- but never more often than ``max_rate_hz``: a track arriving sooner waits, so a
+flood of tracks cannot flood the base. Tracks are admitted by :meth:`MotionCore.admit`
+(plausible, and fresh by their capture stamp); refused ones are counted per kind in ``Health``.
 """
 
 from __future__ import annotations
@@ -19,6 +20,7 @@ from typing import Protocol
 from services.motion.core import MotionCore
 from shared.bus import ZenohBus
 from shared.membus import MemoryBus
+from shared.plausibility import Rejections
 from shared.runtime import Counters
 from shared.schemas import TargetTrack, VelocityCommand
 
@@ -45,13 +47,16 @@ class MotionLoop:
     """One iteration = wait for a track until the heartbeat is due, then publish one command."""
 
     def __init__(self, core: MotionCore, tracks: TrackSource, commands: CommandSink,
-                 clock: Callable[[], float] = time.monotonic) -> None:
+                 clock: Callable[[], float] = time.monotonic, rejections: Rejections | None = None) -> None:
         self.core = core
         self._tracks = tracks
         self._commands = commands
         self._clock = clock
+        self.rejections = rejections or Rejections(None, log)
         self._period = 1.0 / core.settings.rate_hz
+        self._min_interval = 1.0 / max(core.settings.max_rate_hz, core.settings.rate_hz)
         self._last_publish: float | None = None
+        self._new_track = False
         self.seq = 0
         self.tracks_in = 0
         self.late_commands = 0
@@ -64,6 +69,9 @@ class MotionLoop:
         stale_at = self.core.controller.stale_at()
         if stale_at is not None and now <= stale_at < due:
             due = stale_at + 1e-3  # brake at the staleness limit, not up to a period after it
+        allowed = now if self._last_publish is None else self._last_publish + self._min_interval
+        if self._new_track:  # a track is waiting for the rate limit
+            due = max(now, min(due, allowed))
         track = self._tracks.get(timeout=max(0.0, due - now))
         now = self._clock()
         late = now - due
@@ -72,10 +80,18 @@ class MotionLoop:
             log.warning("motion: command %.0f ms late (process not scheduled?)", 1e3 * late)
         if track is not None:
             self.tracks_in += 1
-            self.core.on_track(track, now)
-        elif now < due:
+            self._new_track = self._take(track, now) or self._new_track
+        if now < allowed or (now < due and not self._new_track):
             return None
         return self._publish(now)
+
+    def _take(self, track: TargetTrack, now: float) -> bool:
+        problem, age = self.core.admit(track, now)
+        if problem is not None:
+            self.rejections.reject(problem, what=f"track {track.seq}")
+            return False
+        self.core.on_track(track, now - age)
+        return True
 
     def _publish(self, now: float) -> VelocityCommand:
         out = self.core.command(now)
@@ -88,6 +104,7 @@ class MotionLoop:
                                   angular=angular, reason=reason)
         self._commands.put(command)
         self._last_publish = now
+        self._new_track = False
         if self.last_command is None or _state(self.last_command.reason) != _state(command.reason):
             log.info("motion: %s (track stamp %d)", command.reason, command.stamp_ns)
         self.last_command = command
@@ -107,7 +124,7 @@ def run_motion(core: MotionCore, bus: ZenohBus | MemoryBus, stopping: threading.
     """The service loop on ``bus`` (ZenohBus or MemoryBus) until ``stopping`` is set."""
     keys = bus.keys
     with bus.latest(keys.tracks) as tracks, bus.publisher(keys.cmd_vel) as commands:
-        loop = MotionLoop(core, tracks, commands)
+        loop = MotionLoop(core, tracks, commands, rejections=Rejections(counters, log))
         while not stopping.is_set():
             loop.run_once()
             if counters is not None:

@@ -110,13 +110,16 @@ def test_a_command_follows_each_track_immediately() -> None:
         def put(self, message: VelocityCommand) -> None:
             sent.append(message)
 
-    loop = MotionLoop(MotionCore(MotionSettings()), Source(), Sink(), clock=lambda: clock[0])
+    settings = MotionSettings()
+    loop = MotionLoop(MotionCore(settings), Source(), Sink(), clock=lambda: clock[0])
     assert loop.run_once() is not None  # first heartbeat is due at once
     assert sent[0].reason == "stopped-stale"
-    command = loop.run_once()  # a track: published without waiting for the heartbeat
-    assert command is not None and command.stamp_ns == 5_000_000_000 and clock[0] == 100.0
+    assert loop.run_once() is None  # a track at once: it waits for the rate limit, not for the heartbeat
+    command = loop.run_once()
+    assert command is not None and command.stamp_ns == 5_000_000_000
+    assert clock[0] == pytest.approx(100.0 + 1.0 / settings.max_rate_hz)
     assert command.reason in ("following", "limit")
-    assert loop.run_once() is not None and clock[0] == pytest.approx(100.05)
+    assert loop.run_once() is not None and clock[0] == pytest.approx(100.0 + 1.0 / settings.max_rate_hz + 0.05)
     assert loop.stop().linear == 0.0
 
 
@@ -134,7 +137,8 @@ def test_nan_depth_track_is_not_followed() -> None:
     with Running() as run:
         t_end = feed(run, 0.5, depth=float("nan"))
         cmds = run.since(t_end - 0.3)
-    assert all(c.linear == 0.0 and c.reason == "stopped-lost" for _, c in cmds)
+    # refused as implausible (shared.plausibility): as if no track had come
+    assert cmds and all(c.linear == 0.0 and c.reason == "stopped-stale" for _, c in cmds)
 
 
 def test_under_the_service_runtime_it_reports_health() -> None:
