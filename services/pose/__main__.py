@@ -35,7 +35,7 @@ def main(argv: list[str] | None = None) -> int:
     settings = PoseSettings(intrinsics=intrinsics, mount=mount, match_tolerance_s=args.match_tolerance)
     outline = load_outline(args.map) if args.map else None
     with ServiceRuntime("pose", bus_settings_from_args(args)) as rt:
-        service = PoseService(PoseCore(settings))
+        service = PoseService(PoseCore(settings), counters=rt.counters)
         run_pose(service, BusPoseSource(rt.bus, args.source), rt.bus, rt.stopping,
                  route_map=args.route_map, outline=outline, route_map_every_s=args.route_map_every,
                  counters=rt.counters)

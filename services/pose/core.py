@@ -5,6 +5,10 @@ the track's ``stamp_ns`` (both must come from one clock domain: the simulator's 
 clock for a real camera and a ROS base). When the stamps do not overlap (different clock
 domains, or a pose source that lags), the newest pose is used if it was received within
 ``max_pose_age_s`` on this host, and that fallback is counted.
+
+Implausible input is refused, not used (``shared.plausibility``): a robot pose that is not finite
+or beyond ``poses.max_abs_xy_m``, a track whose centre is off the image or whose depth is outside
+the sensor range, and a person pose that would come out beyond the bounds.
 """
 
 from __future__ import annotations
@@ -23,6 +27,7 @@ from services.motion.geometry import (
     target_in_base,
     wrap_angle,
 )
+from shared.plausibility import Implausible, PoseLimits, TrackLimits, check_pose, check_target_pose, check_track
 from shared.schemas import CameraIntrinsics, PersonLost, RobotPose, TargetPose, TargetTrack
 
 
@@ -45,6 +50,8 @@ class PoseSettings(BaseModel):
     max_person_speed_mps: float = Field(
         default=3.0, gt=0.0, description="person route points implying a faster jump are outliers, m/s")
     max_route_points: int = Field(default=200_000, gt=10, description="per route; the oldest half is thinned when full")
+    tracks: TrackLimits = Field(default_factory=TrackLimits, description="what a track must satisfy to be used")
+    poses: PoseLimits = Field(default_factory=PoseLimits, description="bounds of robot and person poses")
 
 
 @dataclass(frozen=True)
@@ -137,12 +144,19 @@ class PoseCore:
         self.unmatched = 0
         self._seq = 0
 
-    def on_robot_pose(self, pose: RobotPose, received_s: float) -> None:
-        if not all(math.isfinite(v) for v in (pose.x, pose.y, pose.yaw)):
-            raise ValueError(f"robot pose is not finite: ({pose.x}, {pose.y}, {pose.yaw})")
+    def on_robot_pose(self, pose: RobotPose, received_s: float) -> Implausible | None:
+        """Keep a robot pose; an implausible one is returned as the problem and not kept."""
+        problem = check_pose(pose, self.settings.poses)
+        if problem is not None:
+            return problem
         self.history.add(pose, received_s)
         self.frame_id = pose.frame_id
         self.robot_route.add(RoutePoint(pose.stamp_ns, pose.x, pose.y, pose.yaw), min_turn_rad=math.radians(5.0))
+        return None
+
+    def check_track(self, track: TargetTrack) -> Implausible | None:
+        s = self.settings
+        return check_track(track, (s.intrinsics.width, s.intrinsics.height), s.tracks)
 
     def robot_pose_for(self, stamp_ns: int, now_s: float) -> tuple[float, float, float] | None:
         s = self.settings
@@ -156,9 +170,13 @@ class PoseCore:
             return newest.x, newest.y, newest.yaw
         return None
 
-    def on_track(self, track: TargetTrack, now_s: float) -> TargetPose | None:
-        """The TargetPose for one track, or None without a valid depth or a robot pose."""
+    def on_track(self, track: TargetTrack, now_s: float) -> TargetPose | Implausible | None:
+        """The TargetPose for one track, None without a valid depth or a robot pose, or why the
+        track (or the person pose it gives) is implausible."""
         s = self.settings
+        problem = self.check_track(track)
+        if problem is not None:
+            return problem
         u, v = track.center
         in_robot = target_in_base(u, v, track.depth_m, s.intrinsics, s.mount, s.max_depth_m, s.behind_surface_m)
         if in_robot is None:
@@ -168,10 +186,15 @@ class PoseCore:
             self.unmatched += 1
             return None
         in_map = robot_to_map(in_robot, *pose)
+        target = make_target_pose(track.stamp_ns, self._seq + 1, self.frame_id, track.frame_seq, in_robot, in_map,
+                                  track.pl)
+        problem = check_target_pose(target, s.poses)
+        if problem is not None:
+            return problem
         if track.pl == 0:
             self.person_route.add(RoutePoint(track.stamp_ns, in_map.x, in_map.y))
         self._seq += 1
-        return make_target_pose(track.stamp_ns, self._seq, self.frame_id, track.frame_seq, in_robot, in_map, track.pl)
+        return target
 
 
 def make_target_pose(stamp_ns: int, seq: int, frame_id: str, frame_seq: int, in_robot: PlanarPoint,

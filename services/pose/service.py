@@ -21,8 +21,9 @@ from services.pose.core import PoseCore
 from services.pose.routemap import MapOutline, render_route_map
 from shared.bus import ZenohBus
 from shared.membus import MemoryBus
+from shared.plausibility import Implausible, Rejections
 from shared.runtime import Counters
-from shared.schemas import GroundTruth, RobotPose
+from shared.schemas import GroundTruth, RobotPose, TargetPose, TargetTrack
 
 log = logging.getLogger("humanfollow.pose")
 
@@ -53,21 +54,35 @@ class BusPoseSource:
 
 
 class PoseService:
-    """Thread-safe wrapper: poses arrive on the bus thread, tracks on the service loop."""
+    """Thread-safe wrapper: poses arrive on the bus thread, tracks on the service loop.
 
-    def __init__(self, core: PoseCore, clock: Callable[[], float] = time.monotonic) -> None:
+    Refused poses and tracks are counted per kind into ``counters`` (the runtime's, for Health).
+    """
+
+    def __init__(self, core: PoseCore, clock: Callable[[], float] = time.monotonic,
+                 counters: Counters | None = None) -> None:
         self.core = core
         self.clock = clock
         self.lock = threading.Lock()
-        self.bad_poses = 0
+        self.rejections = Rejections(counters, log)
+
+    @property
+    def bad_poses(self) -> int:
+        return self.rejections.count("pose-not-finite") + self.rejections.count("pose-out-of-bounds")
 
     def on_robot_pose(self, pose: RobotPose) -> None:
         with self.lock:
-            try:
-                self.core.on_robot_pose(pose, self.clock())
-            except ValueError as error:
-                self.bad_poses += 1
-                log.error("pose: robot pose ignored: %s", error)
+            problem = self.core.on_robot_pose(pose, self.clock())
+        if problem is not None:
+            self.rejections.reject(problem, what=f"robot pose from {pose.source}")
+
+    def on_track(self, track: TargetTrack) -> TargetPose | None:
+        with self.lock:
+            result = self.core.on_track(track, self.clock())
+        if isinstance(result, Implausible):
+            self.rejections.reject(result, what=f"track {track.seq}")
+            return None
+        return result
 
     def write_route_map(self, path: Path, outline: MapOutline | None, title: str) -> Path:
         with self.lock:
@@ -88,8 +103,8 @@ def run_pose(service: PoseService, source: RobotPoseSource, bus: ZenohBus | Memo
         while not stopping.is_set():
             track = tracks.get(timeout=0.1)
             if track is not None:
+                target = service.on_track(track)
                 with service.lock:
-                    target = service.core.on_track(track, service.clock())
                     fallbacks = service.core.fallbacks
                 if target is not None:
                     out.put(target)

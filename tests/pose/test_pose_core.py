@@ -84,8 +84,10 @@ def test_no_depth_or_no_pose_gives_no_target_pose() -> None:
 
 
 def test_non_finite_robot_pose_is_refused() -> None:
-    with pytest.raises(ValueError, match="not finite"):
-        PoseCore(PoseSettings()).on_robot_pose(pose(1.0, float("nan"), 0.0, 0.0), 0.0)
+    core = PoseCore(PoseSettings())
+    problem = core.on_robot_pose(pose(1.0, float("nan"), 0.0, 0.0), 0.0)
+    assert problem is not None and problem.kind == "pose-not-finite"
+    assert core.history.poses == []
 
 
 def test_routes_keep_credible_person_points_and_decimate() -> None:
