@@ -35,6 +35,9 @@ class FrameLimits(BaseModel):
         default=(8192, 8192), description="largest plausible (width, height), px")
     focal_range_widths: tuple[float, float] = Field(
         default=(0.05, 50.0), description="plausible focal length, in image widths (fx / width)")
+    fixed_geometry: bool = Field(
+        default=True, description="refuse frames whose size or intrinsics change mid-stream (off: a test or "
+        "a tool feeding unrelated images)")
 
 
 class FrameGate:
@@ -52,7 +55,8 @@ class FrameGate:
         if problem is not None:
             return problem
         restart = self._last_seq is not None and frame.seq <= RESTART_SEQ and frame.seq < self._last_seq
-        if self.geometry is not None and frame.intrinsics != self.geometry and not restart:
+        if self.limits.fixed_geometry and self.geometry is not None and frame.intrinsics != self.geometry \
+                and not restart:
             old, new = self.geometry, frame.intrinsics
             return Implausible("frame-geometry-changed",
                                f"frame {frame.seq} is {new.width}x{new.height} (fx {new.fx:.4g}), the stream "

@@ -6,6 +6,11 @@ whether to search), ``EnrolRequest`` through the ``keys.enrol`` queryable. Outpu
 person, or when the tracker recovered from PL = 2 onto something that is not the enrolled face;
 ``Reacquired`` while PL = 2, and ``FaceGallery`` after enrolment and every
 ``gallery_publish_s``. The gallery is stored atomically at ``gallery_path`` whenever it changes.
+
+Plausibility (``shared.plausibility``, counted per kind in ``Health``): frames pass the frame gate
+(``shared.frame_gate``), tracks must be plausible for the image, and every box re-id sends
+(``TargetInit``, ``Reacquired``) or is asked to enrol in must lie inside the image and be at
+least ``boxes.min_size_px``: an implausible one is not sent (or the request is refused).
 """
 
 from __future__ import annotations
@@ -20,8 +25,10 @@ import cv2
 from services.reid.core import ReidCore, Sighting, StepResult
 from services.reid.gallery import Gallery, save_gallery
 from services.reid.settings import ReidSettings
+from shared.frame_gate import FrameGate, FrameLimits
+from shared.plausibility import BoxLimits, Rejections, TrackLimits, check_box, check_track
 from shared.runtime import ServiceRuntime
-from shared.schemas import Ack, Box, EnrolRequest, FaceGallery, Reacquired, TargetInit
+from shared.schemas import Ack, Box, EnrolRequest, FaceGallery, Reacquired, TargetInit, TargetTrack
 
 log = logging.getLogger("humanfollow.reid")
 
@@ -35,11 +42,17 @@ class ReidService:
     """Subscriptions, publishers and one loop turn (:meth:`poll`) over any bus."""
 
     def __init__(self, rt: ServiceRuntime, core: ReidCore, settings: ReidSettings,
-                 clock: Callable[[], float] = time.monotonic) -> None:
+                 clock: Callable[[], float] = time.monotonic, boxes: BoxLimits | None = None,
+                 frames: FrameLimits | None = None, tracks: TrackLimits | None = None) -> None:
         self.rt = rt
         self.core = core
         self.settings = settings
         self._clock = clock
+        self.boxes = boxes or BoxLimits()
+        self.track_limits = tracks or TrackLimits()
+        self.rejections = Rejections(rt.counters, log)
+        self._gate = FrameGate(frames or FrameLimits())
+        self._image_size: tuple[int, int] | None = None
         self._seq = 0
         self._last_gallery_publish_s = -float("inf")
         self._stack = ExitStack()
@@ -65,6 +78,11 @@ class ReidService:
     # --- queryable ---------------------------------------------------------------------------
     def request_enrol(self, request: EnrolRequest) -> Ack:
         """Start a (re-)enrolment; runs on the bus thread, so it only hands the box over."""
+        size = self._image_size
+        problem = None if request.box is None or size is None else check_box(request.box, size, self.boxes)
+        if problem is not None:
+            self.rejections.reject(problem, what="enrol request")
+            return Ack(stamp_ns=time.time_ns(), seq=self._next_seq(), ok=False, detail=str(problem))
         box = None if request.box is None else (request.box.x, request.box.y, request.box.w,
                                                 request.box.h)
         self.core.request_enrol(box)
@@ -77,7 +95,7 @@ class ReidService:
     def poll(self, timeout: float = 0.1) -> StepResult | None:
         """One turn: read tracks, process the newest frame if any, publish what it produced."""
         now = self._clock()
-        tracks = self._tracks.drain()
+        tracks = [track for track in self._tracks.drain() if self._plausible(track)]
         if tracks:
             self.core.on_track(tracks[-1], now)
         self.rt.counters.dropped = self._frames.dropped
@@ -88,6 +106,11 @@ class ReidService:
         if frame is None:
             return None
         self.rt.counters.frames_in += 1
+        problem = self._gate.check(frame)
+        if problem is not None:
+            self.rejections.reject(problem, what=f"frame {frame.seq}")
+            return None
+        self._image_size = (frame.intrinsics.width, frame.intrinsics.height)
         try:
             result = self.core.on_frame(frame, self._clock())
         except (cv2.error, ValueError) as error:
@@ -98,15 +121,29 @@ class ReidService:
         self._publish(result)
         return result
 
+    def _plausible(self, track: TargetTrack) -> bool:
+        problem = None if self._image_size is None else check_track(track, self._image_size, self.track_limits)
+        if problem is not None:
+            self.rejections.reject(problem, what=f"track {track.seq}")
+        return problem is None
+
+    def _box_ok(self, found: Sighting, what: str) -> bool:
+        """Re-id's own boxes are checked too before they can re-target the tracker."""
+        problem = None if self._image_size is None else check_box(to_box(found.body.box), self._image_size,
+                                                                   self.boxes)
+        if problem is not None:
+            self.rejections.reject(problem, what=f"re-id's own {what}")
+        return problem is None
+
     def _publish(self, result: StepResult) -> None:
         if result.gallery is not None:
             self._store(result.gallery)
             self._publish_gallery(result.gallery)
-        if result.initial_target is not None:
+        if result.initial_target is not None and self._box_ok(result.initial_target, "init"):
             self._inits.put(self._target_init(result.initial_target))
-        if result.correction is not None:
+        if result.correction is not None and self._box_ok(result.correction, "correction"):
             self._inits.put(self._target_init(result.correction))
-        if result.reacquired is not None:
+        if result.reacquired is not None and self._box_ok(result.reacquired, "reacquired box"):
             self._reacquired.put(self._reacquired_message(result.reacquired))
         if result.enrol_failed is not None:
             self.rt.set_state("degraded", f"enrolment failed: {result.enrol_failed}")

@@ -14,6 +14,7 @@ from services.reid.core import Mode, ReidCore
 from services.reid.gallery import Gallery, load_gallery
 from services.reid.service import ReidService
 from services.reid.settings import ReidSettings
+from shared.frame_gate import FrameLimits
 from shared.membus import MemoryBus
 from shared.runtime import ServiceRuntime
 from shared.schemas import Box, EnrolRequest, TargetTrack
@@ -64,6 +65,10 @@ def _track(seq: int, pl: int, box: Box | None = None) -> TargetTrack:
                        psr=5.0, psr_aver=6.0, pl=pl, learned=pl == 0, latency_ms=5.0)
 
 
+UNRELATED_IMAGES = FrameLimits(fixed_geometry=False)
+"""The rig feeds face photos of different sizes as one stream."""
+
+
 @contextmanager
 def rig(face_models, tmp_path: Path, gallery: Gallery | None, **update) -> Iterator[Rig]:
     settings = ReidSettings(gallery_path=tmp_path / "gallery.npz", **update)
@@ -71,7 +76,7 @@ def rig(face_models, tmp_path: Path, gallery: Gallery | None, **update) -> Itera
     core = ReidCore(settings, face_models, gallery)
     bus = MemoryBus()
     with ServiceRuntime("reid", BusSettings(), bus=bus, handle_signals=False) as rt, \
-            ReidService(rt, core, settings, clock) as service:
+            ReidService(rt, core, settings, clock, frames=UNRELATED_IMAGES) as service:
         yield Rig(bus, service, core, clock, settings)
 
 
