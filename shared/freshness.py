@@ -83,6 +83,12 @@ class CaptureClock:
         self._first_refused: tuple[int, float] | None = None
         self.resyncs = 0
 
+    def restart(self) -> None:
+        """Forget the estimate: the next message becomes the reference (after a known long pause of
+        the consumer's own, e.g. a tracker initialisation, in lockstep where the source waited for it)."""
+        self._stamp_ref = None
+        self._first_refused = None
+
     def now_ns(self, host_s: float) -> int | None:
         """The estimated capture-clock time at host monotonic time ``host_s`` (None before any message)."""
         if self._stamp_ref is None:

@@ -20,9 +20,12 @@ goes on. So every frame a source numbered is a TargetTrack, dropped, or rejected
 Bad input is refused at the door and counted per kind in ``Health`` (``shared.plausibility``):
 a frame whose size or intrinsics are implausible or change mid-stream (``shared.frame_gate``;
 the tracker goes on with the next good frames), a frame older than ``freshness.max_age_s`` by its
-capture stamp (``shared.freshness``; checked when it is read and again before its track is
-published, so a freeze mid-frame publishes nothing stale), and an init whose box is not inside
-the image or smaller than ``boxes.min_size_px`` (the old target stays).
+capture stamp when it is read (``shared.freshness``: a backlog delivered after a freeze is
+skipped; a track that took long to compute is published anyway, its consumers judge its stamp;
+after an initialisation, which may take longer than the limit while a lockstep source waits for
+it, the next frame is the new reference),
+and an init whose box is not inside the image or smaller than ``boxes.min_size_px`` (the old
+target stays).
 """
 
 from __future__ import annotations
@@ -245,6 +248,7 @@ class TrackerService:
                 self.rt.counters.rejected += 1
                 log.error("init from %s on box %s failed: %s", init.source, init.box, error)
             else:
+                self._frame_clock.restart()
                 self.rt.set_state("running", f"tracking (track {started.track_id}, from {init.source})")
                 if on_this_frame:
                     verdict = started
@@ -268,13 +272,7 @@ class TrackerService:
             while len(self._history) > self.settings.frame_history:
                 self._history.popitem(last=False)
 
-    def _publish(self, frame: RGBDFrame, verdict: FrameVerdict, received_s: float) -> TargetTrack | None:
-        age = self._frame_clock.age_s(frame.stamp_ns, self._clock())
-        if age > self.settings.freshness.max_age_s:  # the process stalled while tracking this frame
-            self.rejections.reject(Implausible("frame-stale", f"frame {frame.seq} was {age:.3f} s old when its "
-                                                              "track was ready: not published"),
-                                   what=f"track of frame {frame.seq}")
-            return None
+    def _publish(self, frame: RGBDFrame, verdict: FrameVerdict, received_s: float) -> TargetTrack:
         self._seq += 1
         track = verdict.to_track(stamp_ns=frame.stamp_ns, seq=self._seq, frame_seq=frame.seq,
                                  frame_id=frame.frame_id,
