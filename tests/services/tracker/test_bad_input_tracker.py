@@ -94,9 +94,11 @@ def test_bad_frames_are_refused_and_counted_and_the_person_is_kept(rig: Rig) -> 
         good()
         rig.put(tiny_frame(rig.seq))
     big = CameraIntrinsics(fx=600.0, fy=600.0, cx=320.0, cy=240.0, width=640, height=480)
-    rig.put(RGBDFrame(stamp_ns=EPOCH_NS + rig.seq * FRAME_NS, seq=rig.seq, intrinsics=big, rgb=np.zeros((480, 640, 3), np.uint8)))
+    rig.put(RGBDFrame(stamp_ns=EPOCH_NS + rig.seq * FRAME_NS, seq=rig.seq, intrinsics=big,
+                      rgb=np.zeros((480, 640, 3), np.uint8)))
     absurd = INTRINSICS.model_copy(update={"fx": 1e308})
-    rig.put(RGBDFrame(stamp_ns=EPOCH_NS + rig.seq * FRAME_NS, seq=rig.seq, intrinsics=absurd, rgb=scene(rig.scene_index)))
+    rig.put(RGBDFrame(stamp_ns=EPOCH_NS + rig.seq * FRAME_NS, seq=rig.seq, intrinsics=absurd,
+                      rgb=scene(rig.scene_index)))
     rig.put(RGBDFrame(stamp_ns=EPOCH_NS + (rig.seq - 360) * FRAME_NS, seq=rig.seq, intrinsics=INTRINSICS,
                       rgb=scene(rig.scene_index)))       # captured 12 s ago
     good(10)
