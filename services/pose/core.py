@@ -8,7 +8,8 @@ domains, or a pose source that lags), the newest pose is used if it was received
 
 Implausible input is refused, not used (``shared.plausibility``): a robot pose that is not finite
 or beyond ``poses.max_abs_xy_m``, a track whose centre is off the image or whose depth is outside
-the sensor range, and a person pose that would come out beyond the bounds.
+the sensor range, a track older than ``max_track_age_s`` by its capture stamp
+(``shared.freshness``), and a person pose that would come out beyond the bounds.
 """
 
 from __future__ import annotations
@@ -27,6 +28,7 @@ from services.motion.geometry import (
     target_in_base,
     wrap_angle,
 )
+from shared.freshness import CaptureClock, FreshnessSettings
 from shared.plausibility import Implausible, PoseLimits, TrackLimits, check_pose, check_target_pose, check_track
 from shared.schemas import CameraIntrinsics, PersonLost, RobotPose, TargetPose, TargetTrack
 
@@ -52,6 +54,7 @@ class PoseSettings(BaseModel):
     max_route_points: int = Field(default=200_000, gt=10, description="per route; the oldest half is thinned when full")
     tracks: TrackLimits = Field(default_factory=TrackLimits, description="what a track must satisfy to be used")
     poses: PoseLimits = Field(default_factory=PoseLimits, description="bounds of robot and person poses")
+    max_track_age_s: float = Field(default=1.0, gt=0.0, description="older tracks (capture stamp) are refused, s")
 
 
 @dataclass(frozen=True)
@@ -143,6 +146,7 @@ class PoseCore:
         self.fallbacks = 0
         self.unmatched = 0
         self._seq = 0
+        self.track_clock = CaptureClock(FreshnessSettings(max_age_s=settings.max_track_age_s))
 
     def on_robot_pose(self, pose: RobotPose, received_s: float) -> Implausible | None:
         """Keep a robot pose; an implausible one is returned as the problem and not kept."""
@@ -177,6 +181,10 @@ class PoseCore:
         problem = self.check_track(track)
         if problem is not None:
             return problem
+        judged = self.track_clock.judge(track.stamp_ns, now_s)
+        if not judged.accepted:
+            return Implausible(f"track-{judged.verdict}", f"track {track.seq} is {judged.age_s:.3f} s old by its "
+                                                          f"capture stamp (limit {s.max_track_age_s:g} s)")
         u, v = track.center
         in_robot = target_in_base(u, v, track.depth_m, s.intrinsics, s.mount, s.max_depth_m, s.behind_surface_m)
         if in_robot is None:

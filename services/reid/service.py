@@ -10,7 +10,9 @@ person, or when the tracker recovered from PL = 2 onto something that is not the
 Plausibility (``shared.plausibility``, counted per kind in ``Health``): frames pass the frame gate
 (``shared.frame_gate``), tracks must be plausible for the image, and every box re-id sends
 (``TargetInit``, ``Reacquired``) or is asked to enrol in must lie inside the image and be at
-least ``boxes.min_size_px``: an implausible one is not sent (or the request is refused).
+least ``boxes.min_size_px``: an implausible one is not sent (or the request is refused). Tracks
+older than ``track_stale_s`` by their capture stamp (``shared.freshness``) are refused, so a
+tracker that publishes old frames' tracks counts as silent.
 """
 
 from __future__ import annotations
@@ -26,7 +28,8 @@ from services.reid.core import ReidCore, Sighting, StepResult
 from services.reid.gallery import Gallery, save_gallery
 from services.reid.settings import ReidSettings
 from shared.frame_gate import FrameGate, FrameLimits
-from shared.plausibility import BoxLimits, Rejections, TrackLimits, check_box, check_track
+from shared.freshness import CaptureClock, FreshnessSettings
+from shared.plausibility import BoxLimits, Implausible, Rejections, TrackLimits, check_box, check_track
 from shared.runtime import ServiceRuntime
 from shared.schemas import Ack, Box, EnrolRequest, FaceGallery, Reacquired, TargetInit, TargetTrack
 
@@ -52,6 +55,7 @@ class ReidService:
         self.track_limits = tracks or TrackLimits()
         self.rejections = Rejections(rt.counters, log)
         self._gate = FrameGate(frames or FrameLimits())
+        self._track_clock = CaptureClock(FreshnessSettings(max_age_s=settings.track_stale_s))
         self._image_size: tuple[int, int] | None = None
         self._seq = 0
         self._last_gallery_publish_s = -float("inf")
@@ -95,7 +99,7 @@ class ReidService:
     def poll(self, timeout: float = 0.1) -> StepResult | None:
         """One turn: read tracks, process the newest frame if any, publish what it produced."""
         now = self._clock()
-        tracks = [track for track in self._tracks.drain() if self._plausible(track)]
+        tracks = [track for track in self._tracks.drain() if self._plausible(track, now)]
         if tracks:
             self.core.on_track(tracks[-1], now)
         self.rt.counters.dropped = self._frames.dropped
@@ -121,8 +125,13 @@ class ReidService:
         self._publish(result)
         return result
 
-    def _plausible(self, track: TargetTrack) -> bool:
+    def _plausible(self, track: TargetTrack, now: float) -> bool:
         problem = None if self._image_size is None else check_track(track, self._image_size, self.track_limits)
+        if problem is None:
+            judged = self._track_clock.judge(track.stamp_ns, now)
+            if not judged.accepted:
+                problem = Implausible(f"track-{judged.verdict}", f"track {track.seq} is {judged.age_s:.3f} s old "
+                                                                 "by its capture stamp")
         if problem is not None:
             self.rejections.reject(problem, what=f"track {track.seq}")
         return problem is None
