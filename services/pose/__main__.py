@@ -30,7 +30,7 @@ class PoseNodeSettings(BaseModel):
 
 def _run(rt: ServiceRuntime, settings: PoseNodeSettings) -> None:
     outline = load_outline(settings.map) if settings.map else None
-    service = PoseService(PoseCore(settings.pose))
+    service = PoseService(PoseCore(settings.pose), counters=rt.counters)
     run_pose(service, BusPoseSource(rt.bus, settings.source), rt.bus, rt.stopping,
              route_map=settings.route_map, outline=outline, route_map_every_s=settings.route_map_every_s,
              counters=rt.counters)
