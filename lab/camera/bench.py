@@ -1,7 +1,7 @@
 """Camera per-frame cost: read + encode + publish, raw and compressed transport.
 
     python -m lab.camera.bench                       # synthetic 640x480 RGB-D (PTB layout)
-    python -m lab.camera.bench --source otb:/work/shared/data/otb/Girl --frames 200
+    python -m lab.camera.bench --source otb:../shared/data/otb/Girl --frames 200
 
 Without ``--source`` a PTB-layout folder of textured 640×480 colour PNGs and 16-bit depth PNGs
 is written to a temporary directory. *read* is the source's iteration (file read + decode),

@@ -4,7 +4,7 @@ The simulator never reads skimage or the video at runtime; it loads the committe
 is centred on the face YuNet finds, widened to take in the hairline and chin, and resized to the
 aspect ratio of the front of a simulated head (``FACE_ASSET_SIZE``).
 
-    python -m lab.sim.make_face_assets --video /work/shared/data/faces/WolfgangLanger_Pexels.mp4
+    python -m lab.sim.make_face_assets --video ../shared/data/faces/WolfgangLanger_Pexels.mp4
 """
 
 from __future__ import annotations

@@ -1,6 +1,6 @@
 """Benchmark ECO-HC against OpenCV CSRT and KCF on OTB person sequences, side by side.
 
-    python -m lab.tracker.bench --otb /work/shared/data/otb [--sequences Jogging-1 Girl]
+    python -m lab.tracker.bench --otb ../shared/data/otb [--sequences Jogging-1 Girl]
         [--out reports/tracker-bench] [--threads 1] [--no-opencv] [--profile]
 
 All frames are decoded first; each tracker then runs on the same frames and initial boxes in

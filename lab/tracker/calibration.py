@@ -1,7 +1,7 @@
 """Calibration of the PL constants by replaying recorded PSR series through the state machine.
 
-    python -m lab.tracker.experiments stats --otb /work/shared/data/otb --out DIR   # records
-    python -m lab.tracker.calibration DIR --otb /work/shared/data/otb
+    python -m lab.tracker.experiments stats --otb ../shared/data/otb --out DIR   # records
+    python -m lab.tracker.calibration DIR --otb ../shared/data/otb
 
 ``stats`` records, per OTB sequence, the TargetTracks of a run with the default settings. Here
 their PSR series are fed again through :class:`Credibility` for a grid of (w_min, k_low) and

@@ -1,7 +1,7 @@
 """Offline experiments of the credibility evaluation on OTB sequences (RGB only, no bus).
 
-    python -m lab.tracker.experiments jogging --otb /work/shared/data/otb/Jogging [--out DIR]
-    python -m lab.tracker.experiments stats --otb /work/shared/data/otb [--out DIR]
+    python -m lab.tracker.experiments jogging --otb ../shared/data/otb/Jogging [--out DIR]
+    python -m lab.tracker.experiments stats --otb ../shared/data/otb [--out DIR]
 
 ``jogging``: target 1 of Jogging hides behind a pole around frames 70-78. The full pipeline
 (ECO-HC + credibility) runs twice, with the high-confidence update on and off; for each run it
