@@ -40,6 +40,12 @@ class BusError(RuntimeError):
     """A request got no valid reply, or the session could not be opened."""
 
 
+RECONNECT_RETRY = {"period_init_ms": 200, "period_max_ms": 500, "period_increase_factor": 1.5}
+"""How often a session tries to reach its router again after losing it: Zenoh's default backs
+off to 4 s, so a restarted router would wait that long for its services. Applied unless the
+json5 file sets ``connect/retry`` itself."""
+
+
 def zenoh_config(settings: BusSettings) -> zenoh.Config:
     """The session configuration: the json5 file (if any) first, then the explicit settings."""
     config = zenoh.Config.from_file(str(settings.zenoh_config)) if settings.zenoh_config else zenoh.Config()
@@ -49,6 +55,8 @@ def zenoh_config(settings: BusSettings) -> zenoh.Config:
         config.insert_json5("listen/endpoints", json.dumps(list(settings.listen)))
     if settings.connect:
         config.insert_json5("connect/endpoints", json.dumps(list(settings.connect)))
+    if json.loads(config.get_json("connect/retry")) is None:
+        config.insert_json5("connect/retry", json.dumps(RECONNECT_RETRY))
     return config
 
 

@@ -189,9 +189,19 @@ class Subscriptions:
 
     rejects: RejectLog
     max_message_bytes: int
+    delivered: int = 0
+    """Payloads that reached any subscription of this bus (counted on the transport's thread):
+    the ``inputs`` of ``Health``, which still advance while the service's own loop is stuck."""
 
     def _raw_subscriber(self, key_expr: str, offer: Callable[[str, bytes], None]) -> Closer:
         raise NotImplementedError
+
+    def _counted(self, offer: Callable[[str, bytes], None]) -> Callable[[str, bytes], None]:
+        def count_and_offer(key: str, payload: bytes) -> None:
+            self.delivered += 1
+            offer(key, payload)
+
+        return count_and_offer
 
     @property
     def rejected(self) -> int:
@@ -204,13 +214,13 @@ class Subscriptions:
     def latest(self, topic: Topic[M]) -> Latest[M]:
         """Latest-only subscription (for frames): never hands out a stale message."""
         latest = Latest(self._decoder(topic))
-        latest.on_close = self._raw_subscriber(topic.key, latest.offer).close
+        latest.on_close = self._raw_subscriber(topic.key, self._counted(latest.offer)).close
         return latest
 
     def queue(self, topic: Topic[M], maxsize: int = 256) -> Queue[M]:
         """FIFO subscription (for events)."""
         queue = Queue(self._decoder(topic), maxsize)
-        queue.on_close = self._raw_subscriber(topic.key, queue.offer).close
+        queue.on_close = self._raw_subscriber(topic.key, self._counted(queue.offer)).close
         return queue
 
     def subscribe(self, topic: Topic[M], callback: Callable[[M], None]) -> Closer:
@@ -222,7 +232,7 @@ class Subscriptions:
             if message is not None:
                 callback(message)
 
-        return self._raw_subscriber(topic.key, offer)
+        return self._raw_subscriber(topic.key, self._counted(offer))
 
     def subscribe_raw(self, key_expr: str, callback: Callable[[str, bytes, str | None], None]) -> Closer:
         """``callback(key, payload, type)`` for every payload; ``type`` is None if undecodable."""
@@ -235,4 +245,4 @@ class Subscriptions:
                 kind = None
             callback(key, payload, kind)
 
-        return self._raw_subscriber(key_expr, offer)
+        return self._raw_subscriber(key_expr, self._counted(offer))

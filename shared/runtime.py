@@ -37,12 +37,21 @@ HealthState = Literal["starting", "running", "degraded", "stopping"]
 
 @dataclass
 class Counters:
-    """Frame counters reported in ``Health``; the service loop increments them."""
+    """Frame counters reported in ``Health``; the service loop (and only it) advances them.
+
+    ``progress`` counts loop turns whose work is none of the frame counters (see ``tick``).
+    """
 
     frames_in: int = 0
     frames_out: int = 0
     dropped: int = 0
     rejected: int = 0
+    progress: int = 0
+
+    @property
+    def work(self) -> int:
+        """Everything the loop has done: the ``progress`` of ``Health``."""
+        return self.frames_in + self.frames_out + self.dropped + self.rejected + self.progress
 
 
 class ServiceRuntime:
@@ -71,6 +80,11 @@ class ServiceRuntime:
             log.info("%s: %s%s", self.name, state, f" ({detail})" if detail else "")
         self._state, self._detail = state, detail
 
+    def tick(self) -> None:
+        """Count one turn of a loop whose work the frame counters do not show (the watchdog's
+        sign that the loop still runs)."""
+        self.counters.progress += 1
+
     def sleep(self, seconds: float) -> bool:
         """Wait ``seconds`` unless stopping; True if the service should go on."""
         return not self.stopping.wait(seconds)
@@ -91,7 +105,8 @@ class ServiceRuntime:
         rejected = self.counters.rejected + self.bus.rejected
         return Health(stamp_ns=time.time_ns(), seq=self._seq, service=self.name, state=self._state,
                       frames_in=self.counters.frames_in, frames_out=self.counters.frames_out,
-                      dropped=self.counters.dropped, rejected=rejected, detail=self._detail)
+                      dropped=self.counters.dropped, rejected=rejected, detail=self._detail,
+                      progress=self.counters.work, inputs=self.bus.delivered)
 
     def _health_loop(self) -> None:
         with self.bus.publisher(self.bus.keys.health(self.name)) as publisher:

@@ -228,7 +228,13 @@ class VelocityCommand(Message):
 
 
 class Health(Message):
-    """A service's periodic self-report."""
+    """A service's periodic self-report, published by a thread of its own.
+
+    ``progress`` and ``inputs`` are what a watchdog needs: the health thread keeps publishing
+    while the service's loop is stuck, so a fresh ``Health`` alone proves only that the process
+    runs. A loop that stops advancing ``progress`` while ``inputs`` keep arriving is hung.
+    Both default to 0 so that a ``Health`` written before they existed still decodes.
+    """
 
     type: Literal["health"] = "health"
     service: str
@@ -238,6 +244,8 @@ class Health(Message):
     dropped: int = Field(ge=0)
     rejected: int = Field(ge=0)
     detail: str = ""
+    progress: int = Field(default=0, ge=0, description="work done by the service's loop (it alone advances it)")
+    inputs: int = Field(default=0, ge=0, description="messages its subscriptions received (counted by the bus)")
 
 
 class PersonState(Frozen):

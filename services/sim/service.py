@@ -3,7 +3,9 @@
 Publishes per frame, at the scenario's sim rate: ``RGBDFrame`` on ``keys.frames``, ``GroundTruth``
 on ``keys.ground_truth``, ``RobotPose`` on ``keys.odometry`` (odom frame, drifting) and on
 ``keys.slam_pose`` (map frame, small noise). Consumes ``VelocityCommand`` on ``keys.cmd_vel``
-(closed loop; ignored with ``open_loop``).
+(closed loop; ignored with ``open_loop``). The base holds a deadman (``shared.deadman``): it
+stops by itself when motion's commands stop for ``deadman.timeout_s`` or motion's liveliness
+token goes, whatever failed on the way.
 
 Pacing: ``realtime`` sleeps so sim time follows the wall clock; ``fast`` runs as fast as it can;
 ``lockstep`` runs as fast as the tracker: after publishing frame k it waits (up to
@@ -27,7 +29,8 @@ from services.sim.scenarios import get_scenario
 from services.sim.simulation import SimSettings, SimStep, Simulation
 from services.sim.viewer import ContactSheet, Video
 from shared.bus import ZenohBus
-from shared.delivery import Queue
+from shared.deadman import Deadman, DeadmanSettings
+from shared.delivery import Closer, Queue
 from shared.membus import MemoryBus
 from shared.runtime import Counters
 from shared.schemas import TargetTrack, VelocityCommand
@@ -55,6 +58,7 @@ class SimServiceSettings(BaseModel):
     contact_sheet: Path | None = Field(default=None, description="write a contact sheet PNG here")
     video: Path | None = Field(default=None, description="write an MP4 of the camera here")
     sim: SimSettings = Field(default=SimSettings(), description="simulator settings")
+    deadman: DeadmanSettings = Field(default=DeadmanSettings(), description="the base's deadman")
 
 
 class Watchers:
@@ -99,8 +103,9 @@ def run(bus: ZenohBus | MemoryBus, settings: SimServiceSettings, stopping: threa
     sim = Simulation(scenario, settings.seed, settings.sim, closed_loop=not settings.open_loop)
     total = sim.frame_count if settings.duration_s is None else int(round(settings.duration_s * settings.sim.fps))
     watchers = Watchers(settings)
+    deadman = Deadman(settings.deadman)
     published = 0
-    with bus.publisher(keys.frames) as frames, bus.publisher(keys.ground_truth) as truths, \
+    with watch_motion(bus, deadman), bus.publisher(keys.frames) as frames, bus.publisher(keys.ground_truth) as truths, \
             bus.publisher(keys.odometry) as odometry, bus.publisher(keys.slam_pose) as slam, \
             bus.queue(keys.cmd_vel, maxsize=64) as commands, \
             (bus.queue(keys.tracks, maxsize=64) if settings.pacing == "lockstep" else nullcontext()) as tracks:
@@ -112,6 +117,7 @@ def run(bus: ZenohBus | MemoryBus, settings: SimServiceSettings, stopping: threa
                 received = commands.drain()
                 if not settings.open_loop:
                     used = apply_commands(sim, received)
+                    hold_base_on_silence(sim, deadman, used)
                     if counters is not None:
                         counters.frames_in += used
                 step = sim.step()
@@ -130,7 +136,7 @@ def run(bus: ZenohBus | MemoryBus, settings: SimServiceSettings, stopping: threa
                 elif settings.pacing == "lockstep":
                     timeout = settings.lockstep_timeout_s if tracking else settings.lockstep_startup_wait_s
                     tracking = _wait_for_track(tracks, step.index, timeout, stopping) or tracking
-                    _wait_for_command(commands, sim, settings, counters)
+                    _wait_for_command(commands, sim, settings, counters, deadman)
         finally:
             watchers.close()
     log.info("published %d frames of %s (seed %d)", published, settings.scenario, settings.seed)
@@ -153,12 +159,34 @@ def _wait_for_track(tracks: Queue[TargetTrack], frame_seq: int, timeout_s: float
 
 
 def _wait_for_command(commands: Queue[VelocityCommand], sim: Simulation, settings: SimServiceSettings,
-                      counters: Counters | None) -> None:
+                      counters: Counters | None, deadman: Deadman) -> None:
     """Lockstep: give the controller a moment to answer the new track."""
     if settings.open_loop or settings.lockstep_command_wait_s <= 0:
         return
     command = commands.get(timeout=settings.lockstep_command_wait_s)
-    if command is not None:
-        used = apply_commands(sim, [command])
-        if counters is not None:
-            counters.frames_in += used
+    used = 0 if command is None else apply_commands(sim, [command])
+    hold_base_on_silence(sim, deadman, used)
+    if counters is not None:
+        counters.frames_in += used
+
+
+# --- the base's deadman (shared.deadman) -----------------------------------------------------------
+def watch_motion(bus: ZenohBus | MemoryBus, deadman: Deadman) -> Closer:
+    """Feed motion's liveliness token to the deadman (on the transport's thread)."""
+    def on_alive(service: str, alive: bool) -> None:
+        if service == "motion":
+            deadman.on_liveliness(alive, time.monotonic())
+
+    return bus.watch_alive(on_alive)
+
+
+def hold_base_on_silence(sim: Simulation, deadman: Deadman, commands_used: int) -> None:
+    """After the commands of this turn: zero the base while the deadman is engaged."""
+    now = time.monotonic()
+    if commands_used:
+        deadman.on_command(now)
+    reason = deadman.check(now)
+    if reason is not None:
+        log.warning("deadman: %s: base stopped", reason)
+    if deadman.engaged:
+        sim.command(0.0, 0.0)
