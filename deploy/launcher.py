@@ -12,8 +12,9 @@
 connections, then starts the profile's services as ``python -m services.<name> <args>`` with
 ``HF_ZENOH_MODE=client``, ``HF_ZENOH_CONNECT=tcp/127.0.0.1:<port>`` and ``HF_ROBOT_ID`` in
 their environment. Logs are interleaved with a ``[service]`` prefix; a crashed service is
-restarted with back-off; Ctrl-C or SIGTERM stops everything (SIGTERM, then SIGKILL after
-``--grace``). Exit code: 0 after a requested stop or a clean end (a service with
+restarted with back-off, and one that hangs (its ``Health`` stops, or its progress stalls while
+its inputs flow: ``shared.watchdog``) is SIGKILLed and restarted at once; Ctrl-C or SIGTERM stops
+everything (SIGTERM, then SIGKILL after ``--grace``). Exit code: 0 after a requested stop or a clean end (a service with
 ``ends_launch``), 1 when a service keeps failing or the router does not come up, 2 for a bad
 profile or arguments.
 
@@ -23,6 +24,7 @@ More subcommands register through ``SUBCOMMANDS`` (name -> (add_arguments, run))
 from __future__ import annotations
 
 import argparse
+import contextlib
 import logging
 import shlex
 import signal
@@ -47,10 +49,11 @@ from deploy.profiles import (
     load_profiles,
     resolve,
 )
-from deploy.readiness import wait_until_alive
+from deploy.readiness import health_feed, wait_until_alive
 from deploy.router import DEFAULT_CONFIG as DEFAULT_ROUTER_CONFIG
 from deploy.supervisor import Output, OutputHandler, Supervisor, wait_for_port
 from shared.settings import BusSettings
+from shared.watchdog import Watchdog, WatchdogSettings
 
 LOG = logging.getLogger("launcher")
 
@@ -78,6 +81,8 @@ class LaunchSettings(BaseModel):
     sets: tuple[str, ...] = Field((), description="SERVICE.FLAG=VALUE argument overrides")
     extras: tuple[str, ...] = Field((), description='SERVICE="ARGS" appended arguments')
     skip: tuple[str, ...] = Field((), description="services of the profile not to start")
+    watchdog: bool = Field(True, description="restart services that hang (from their Health)")
+    watchdog_settings: WatchdogSettings = Field(WatchdogSettings(), description="when a service hangs")
 
 
 WILDCARD_OR_LOOPBACK = ("0.0.0.0", "::", "127.0.0.1", "localhost")
@@ -131,7 +136,8 @@ def plan(settings: LaunchSettings, profiles: ProfileFile) -> list[ProcessSpec]:
 def launch(settings: LaunchSettings, processes: Sequence[ProcessSpec], policy: RestartPolicy,
            stop: threading.Event, output: Output) -> int:
     """Start the router (first process), wait for its port, start the services, supervise."""
-    supervisor = Supervisor(processes, policy, output, grace_s=settings.grace_s)
+    watchdog = Watchdog(settings.watchdog_settings) if settings.watchdog else None
+    supervisor = Supervisor(processes, policy, output, grace_s=settings.grace_s, watchdog=watchdog)
     router, *services = supervisor.children
     if not port_is_free(settings.bind, settings.port):
         LOG.error("port %d is already in use on %s: another router? choose one with --port",
@@ -146,20 +152,21 @@ def launch(settings: LaunchSettings, processes: Sequence[ProcessSpec], policy: R
                   settings.port, settings.router_timeout_s)
         supervisor.stop_all()
         return 1
-    for child in services:
-        if stop.is_set():
-            break
-        if child.spec.ends_launch:
-            others = [c.spec.name for c in services if c is not child and c.process is not None]
-            bus = BusSettings(mode="client", robot_id=settings.robot_id,
-                              connect=(bus_environment(settings)["HF_ZENOH_CONNECT"],),
-                              zenoh_config=settings.service_config)
-            if wait_until_alive(bus, others, settings.ready_timeout_s, stop):
-                LOG.info("%s are up: starting %s", ", ".join(others), child.spec.name)
-        if not supervisor.start(child):
-            supervisor.stop_all()
-            return 1
-    return supervisor.run(stop)
+    bus = BusSettings(mode="client", robot_id=settings.robot_id,
+                      connect=(bus_environment(settings)["HF_ZENOH_CONNECT"],),
+                      zenoh_config=settings.service_config)
+    with health_feed(bus, watchdog) if watchdog is not None else contextlib.nullcontext():
+        for child in services:
+            if stop.is_set():
+                break
+            if child.spec.ends_launch:
+                others = [c.spec.name for c in services if c is not child and c.process is not None]
+                if wait_until_alive(bus, others, settings.ready_timeout_s, stop):
+                    LOG.info("%s are up: starting %s", ", ".join(others), child.spec.name)
+            if not supervisor.start(child):
+                supervisor.stop_all()
+                return 1
+        return supervisor.run(stop)
 
 
 def _install_stop_handlers(stop: threading.Event) -> None:
@@ -200,6 +207,14 @@ def _add_up_arguments(parser: argparse.ArgumentParser) -> None:
                         help="append arguments to a service's command")
     parser.add_argument("--skip", action="append", default=[], metavar="SERVICE",
                         help="do not start this service of the profile")
+    dog = WatchdogSettings()
+    parser.add_argument("--no-watchdog", dest="watchdog", action="store_false",
+                        help="restart services only when they exit, not when they hang")
+    parser.add_argument("--health-timeout", type=float, default=dog.health_timeout_s, metavar="SECONDS",
+                        help="no Health this long: the service hangs (default %(default)s)")
+    parser.add_argument("--stall-after", type=float, default=dog.stall_s, metavar="SECONDS",
+                        help="progress stuck this long while inputs arrive: the service hangs "
+                             "(default %(default)s)")
 
 
 def settings_from_args(args: argparse.Namespace) -> LaunchSettings:
@@ -208,7 +223,8 @@ def settings_from_args(args: argparse.Namespace) -> LaunchSettings:
         router_config=args.router_config, transport=args.transport,
         service_config=args.service_config, robot_id=args.robot_id, grace_s=args.grace,
         params=tuple(args.param), sets=tuple(args.sets), extras=tuple(args.extra),
-        skip=tuple(args.skip))
+        skip=tuple(args.skip), watchdog=args.watchdog,
+        watchdog_settings=WatchdogSettings(health_timeout_s=args.health_timeout, stall_s=args.stall_after))
 
 
 def _run_up(args: argparse.Namespace, output: Output) -> int:

@@ -7,6 +7,11 @@ messages go through the same ``Output`` (``[launcher] ...``), so lines never tea
 A child that exits is restarted according to its policy after a back-off that doubles per
 consecutive failure; a run longer than ``stable_after_s`` resets the count. After
 ``max_failures`` failures in a row the supervisor gives up and stops everything (exit code 1).
+
+A process can also hang without exiting (SIGSTOP, a deadlock, a router that no longer routes):
+with a ``shared.watchdog.Watchdog`` fed with the services' ``Health``, a process it judges
+silent or stalled is SIGKILLed and restarted at once (the hang already cost its time; the
+failure still counts towards ``max_failures``).
 Stopping sends SIGTERM to every process group (services first, in reverse start order, the
 router last), waits ``grace_s``, then SIGKILLs what is left.
 """
@@ -28,6 +33,7 @@ from dataclasses import dataclass, field
 from typing import IO
 
 from deploy.profiles import ProcessSpec, RestartPolicy
+from shared.watchdog import Watchdog
 
 LOG = logging.getLogger("launcher")
 
@@ -103,6 +109,7 @@ class Child:
     failures: int = 0
     restart_at: float | None = None
     finished: bool = False  # exited and will not be restarted
+    hung: bool = False  # SIGKILLed by the watchdog: restart without back-off
     history: list[int] = field(default_factory=list)  # pids, oldest first
 
     @property
@@ -112,8 +119,10 @@ class Child:
 
 class Supervisor:
     def __init__(self, specs: Sequence[ProcessSpec], policy: RestartPolicy, output: Output, *,
-                 grace_s: float = 5.0, base_env: dict[str, str] | None = None) -> None:
+                 grace_s: float = 5.0, base_env: dict[str, str] | None = None,
+                 watchdog: Watchdog | None = None) -> None:
         self.children = [Child(spec) for spec in specs]
+        self.watchdog = watchdog
         self.policy = policy
         self.output = output
         self.grace_s = grace_s
@@ -132,6 +141,8 @@ class Supervisor:
             return False
         child.process, child.started_at, child.restart_at = process, time.monotonic(), None
         child.history.append(process.pid)
+        if self.watchdog is not None:
+            self.watchdog.started(child.spec.name, child.started_at)
         child.reader = threading.Thread(target=self._pump, args=(child.spec.name, process),
                                         name=f"log-{child.spec.name}", daemon=True)
         child.reader.start()
@@ -171,8 +182,9 @@ class Supervisor:
                       describe_exit(code), ran_s, child.failures)
             child.finished = True
             return "failed"
-        backoff = min(self.policy.max_backoff_s,
-                      self.policy.initial_backoff_s * 2 ** (child.failures - 1))
+        backoff = 0.0 if child.hung else min(self.policy.max_backoff_s,
+                                             self.policy.initial_backoff_s * 2 ** (child.failures - 1))
+        child.hung = False
         child.restart_at = now + backoff
         LOG.warning("%s %s after %.1f s; restarting in %.1f s (failure %d of %d)", name,
                     describe_exit(code), ran_s, backoff, child.failures, self.policy.max_failures)
@@ -194,7 +206,22 @@ class Supervisor:
                 started = self.start(child)
                 if not started:
                     child.restart_at = now + self.policy.max_backoff_s
+        self._kill_hung(now)
         return None
+
+    def _kill_hung(self, now: float) -> None:
+        """SIGKILL what the watchdog judges hung; the next ``step`` reaps and restarts it."""
+        if self.watchdog is None:
+            return
+        running = {child.spec.name: child for child in self.children
+                   if child.running and child.restart_at is None and not child.finished}
+        for name, why in self.watchdog.hung(now, running):
+            child = running.get(name)
+            if child is None:
+                continue
+            LOG.warning("%s hangs (%s): SIGKILL and restart", name, why)
+            child.hung = True
+            self._signal(child, signal.SIGKILL)
 
     def run(self, stop: threading.Event, poll_s: float = 0.1) -> int:
         """Supervise until ``stop`` is set (exit 0), a launch-ending exit (0) or a give-up (1)."""

@@ -32,6 +32,10 @@ log = logging.getLogger("humanfollow.runtime")
 GIL_SWITCH_INTERVAL_S = 0.001
 """Zenoh callbacks wait for the GIL; a busy compute loop would delay them by the default 5 ms."""
 
+HEALTH_PERIOD_S = 0.25
+"""Seconds between two ``Health`` of a service: a watchdog (``shared.watchdog``) that allows a few
+missing ones still finds a hung service well within two seconds."""
+
 HealthState = Literal["starting", "running", "degraded", "stopping"]
 
 
@@ -56,7 +60,7 @@ class Counters:
 
 class ServiceRuntime:
     def __init__(self, name: str, settings: BusSettings, *, bus: ZenohBus | MemoryBus | None = None,
-                 health_period: float = 1.0, handle_signals: bool = True) -> None:
+                 health_period: float = HEALTH_PERIOD_S, handle_signals: bool = True) -> None:
         self.name = name
         self.settings = settings
         self.counters = Counters()

@@ -1,8 +1,11 @@
 """``monitor``: watch the services of one robot come and go and report their health.
 
 Logs a line when a service's liveliness token appears or vanishes (a crashed or killed process
-loses its token at once) and, every ``--period`` seconds, one status line per service from its
-latest ``Health``. Also the quickest way to check that a deployment's endpoints are right.
+loses its token at once), a warning as soon as a service is judged hung (``shared.watchdog``:
+its ``Health`` stopped, or its progress is stuck while its inputs arrive: a SIGSTOPped or hung
+process keeps its token, so the token alone would still say "alive") and, every ``--period``
+seconds, one status line per service from its latest ``Health``. Also the quickest way to check
+that a deployment's endpoints are right.
 """
 
 from __future__ import annotations
@@ -11,20 +14,26 @@ import argparse
 import logging
 import threading
 import time
+from collections.abc import Callable
 
 from shared.runtime import ServiceRuntime
 from shared.schemas import Health
 from shared.settings import add_bus_arguments, bus_settings_from_args
+from shared.watchdog import HealthWatch, Status, WatchdogSettings
 
 log = logging.getLogger("humanfollow.monitor")
 
 
 class PeerTable:
-    """Who is alive and their latest health, fed from bus callbacks."""
+    """Who is alive, their latest health and whether they hang, fed from bus callbacks."""
 
-    def __init__(self) -> None:
+    def __init__(self, settings: WatchdogSettings | None = None,
+                 clock: Callable[[], float] = time.monotonic) -> None:
+        self._settings = settings or WatchdogSettings()
+        self._clock = clock
         self._alive: dict[str, bool] = {}
-        self._health: dict[str, Health] = {}
+        self._watches: dict[str, HealthWatch] = {}
+        self._reported: dict[str, Status] = {}
         self._lock = threading.Lock()
 
     def on_alive(self, service: str, alive: bool) -> None:
@@ -33,20 +42,47 @@ class PeerTable:
         log.info("peer %s %s", service, "alive" if alive else "gone")
 
     def on_health(self, health: Health) -> None:
+        now = self._clock()
         with self._lock:
-            self._health[health.service] = health
+            watch = self._watches.get(health.service)
+            if watch is None:
+                watch = self._watches[health.service] = HealthWatch(self._settings, now)
+            watch.on_health(health, now)
+
+    def check(self) -> None:
+        """Log each service that turned hung, or recovered, since the last check."""
+        now = self._clock()
+        with self._lock:
+            changes = []
+            for name, watch in self._watches.items():
+                verdict = watch.assess(now)
+                before = self._reported.get(name)
+                if verdict.status != before and (verdict.hung or before in ("silent", "stalled")):
+                    changes.append((name, verdict.status, verdict.detail))
+                self._reported[name] = verdict.status
+        for name, status, detail in changes:
+            if status in ("silent", "stalled"):
+                log.warning("peer %s %s: %s", name, status, detail)
+            else:
+                log.info("peer %s %s again", name, status)
 
     def status_lines(self) -> list[str]:
+        now = self._clock()
         with self._lock:
-            names = sorted(set(self._alive) | set(self._health))
+            names = sorted(set(self._alive) | set(self._watches))
             lines = []
             for name in names:
-                health = self._health.get(name)
+                watch = self._watches.get(name)
                 alive = "alive" if self._alive.get(name) else "gone"
-                counts = (f"{health.state} in={health.frames_in} out={health.frames_out} "
-                          f"dropped={health.dropped} rejected={health.rejected}"
-                          if health else "no health yet")
-                lines.append(f"{name}: {alive}, {counts}")
+                health = watch.last if watch is not None else None
+                if watch is None or health is None:
+                    lines.append(f"{name}: {alive}, no health yet")
+                    continue
+                verdict = watch.assess(now)
+                hung = f"{verdict.status.upper()} ({verdict.detail}), last " if verdict.hung else ""
+                lines.append(f"{name}: {alive}, {hung}{health.state} in={health.frames_in} "
+                             f"out={health.frames_out} dropped={health.dropped} rejected={health.rejected} "
+                             f"progress={health.progress} inputs={health.inputs}")
         return lines
 
 
@@ -61,6 +97,8 @@ def main(argv: list[str] | None = None) -> int:
             rt.bus.watch_alive(table.on_alive), rt.bus.subscribe(rt.keys.all_health, table.on_health):
         next_report = time.monotonic() + args.period
         while rt.sleep(0.1):
+            rt.tick()
+            table.check()
             if time.monotonic() >= next_report:
                 next_report += args.period
                 for line in table.status_lines():

@@ -1,0 +1,156 @@
+"""Is a service alive? Judged from its ``Health`` stream, not from its liveliness token alone.
+
+A liveliness token lives as long as the process's Zenoh session: a SIGSTOPped process keeps it
+for seconds, a hung loop keeps it for ever, and anyone may declare one. ``Health`` comes from a
+thread of the service's runtime (``shared.runtime``), every ``HEALTH_PERIOD_S``, and carries two
+counters: ``progress`` (advanced only by the service's own loop) and ``inputs`` (advanced by the
+bus as messages arrive). So, per service:
+
+* no ``Health`` for ``health_timeout_s`` -> **silent** (stopped, dead, or cut off);
+* ``progress`` unchanged for ``stall_s`` while at least ``min_stalled_inputs`` inputs arrived
+  -> **stalled** (the loop hangs; its health thread still talks);
+* otherwise **alive** (or **starting** before its first ``Health``, **stopping** after its last).
+
+``HealthWatch`` judges one service; ``Watchdog`` the services of one launch and their router:
+when every service that has reported goes silent at once, the router is the one that hangs.
+Pure: the caller passes the receive times (seconds on one monotonic clock).
+"""
+
+from __future__ import annotations
+
+import threading
+from collections.abc import Iterable
+from dataclasses import dataclass
+from typing import Literal
+
+from pydantic import BaseModel, ConfigDict, Field
+
+from shared.schemas import Health
+
+Status = Literal["starting", "alive", "silent", "stalled", "stopping"]
+ROUTER = "router"
+
+
+class WatchdogSettings(BaseModel):
+    """When a service counts as hung."""
+
+    model_config = ConfigDict(frozen=True, extra="forbid")
+
+    health_timeout_s: float = Field(default=1.0, gt=0.0, description="no Health this long -> silent, s")
+    stall_s: float = Field(
+        default=1.5, gt=0.0, description="progress unchanged this long while inputs arrive -> stalled, s")
+    min_stalled_inputs: int = Field(
+        default=3, ge=1, description="inputs that must arrive without progress before a loop counts as stalled")
+    first_health_s: float = Field(
+        default=60.0, gt=0.0, description="a started process must publish its first Health within this, s")
+    reconnect_grace_s: float = Field(
+        default=5.0, gt=0.0, description="after a router restart, time the services get to report again, s")
+
+
+@dataclass(frozen=True)
+class Assessment:
+    status: Status
+    detail: str = ""
+
+    @property
+    def hung(self) -> bool:
+        return self.status in ("silent", "stalled")
+
+
+class HealthWatch:
+    """One service's ``Health`` as received by a watcher, since ``started_s``."""
+
+    def __init__(self, settings: WatchdogSettings, started_s: float) -> None:
+        self.settings = settings
+        self.started_s = started_s
+        self.last: Health | None = None
+        self.last_s = started_s
+        self._progress_since_s = started_s
+        self._inputs_at_progress = 0
+        self._grace_until_s = -float("inf")
+
+    def on_health(self, health: Health, now_s: float) -> None:
+        last = self.last
+        restarted = last is not None and health.seq < last.seq  # a new process under the same name
+        if last is None or restarted or health.progress != last.progress:
+            self._progress_since_s, self._inputs_at_progress = now_s, health.inputs
+        self.last, self.last_s = health, now_s
+
+    def grace(self, now_s: float, seconds: float) -> None:
+        """Judge nothing for ``seconds`` (the bus between us and the service was restarted)."""
+        self._grace_until_s = now_s + seconds
+        self.last_s = max(self.last_s, now_s)
+        self._progress_since_s = max(self._progress_since_s, now_s)
+
+    def assess(self, now_s: float) -> Assessment:
+        s, last = self.settings, self.last
+        if now_s < self._grace_until_s:
+            return Assessment("starting" if last is None else "alive", "reconnecting")
+        if last is None:
+            waited = now_s - self.started_s
+            if waited > s.first_health_s:
+                return Assessment("silent", f"no Health {waited:.1f} s after its start")
+            return Assessment("starting", "no Health yet")
+        if last.state == "stopping":
+            return Assessment("stopping")
+        silent = now_s - self.last_s
+        if silent > s.health_timeout_s:
+            return Assessment("silent", f"no Health for {silent:.1f} s")
+        stuck = now_s - self._progress_since_s
+        arrived = last.inputs - self._inputs_at_progress
+        if stuck > s.stall_s and arrived >= s.min_stalled_inputs:
+            return Assessment("stalled", f"progress stuck at {last.progress} for {stuck:.1f} s "
+                                         f"while {arrived} inputs arrived")
+        return Assessment("alive")
+
+
+class Watchdog:
+    """The watched services of one launch; thread-safe (``on_health`` runs on a bus thread)."""
+
+    def __init__(self, settings: WatchdogSettings | None = None) -> None:
+        self.settings = settings or WatchdogSettings()
+        self._watches: dict[str, HealthWatch] = {}
+        self._condemned: set[str] = set()
+        self._lock = threading.Lock()
+
+    def started(self, service: str, now_s: float) -> None:
+        """A new process of ``service`` was started (the router: ``ROUTER``)."""
+        with self._lock:
+            self._condemned.discard(service)
+            if service == ROUTER:
+                for watch in self._watches.values():
+                    watch.grace(now_s, self.settings.reconnect_grace_s)
+            else:
+                self._watches[service] = HealthWatch(self.settings, now_s)
+
+    def on_health(self, health: Health, now_s: float) -> None:
+        with self._lock:
+            watch = self._watches.get(health.service)
+            if watch is not None:
+                watch.on_health(health, now_s)
+
+    def assess(self, service: str, now_s: float) -> Assessment:
+        with self._lock:
+            watch = self._watches.get(service)
+            return Assessment("starting", "not started") if watch is None else watch.assess(now_s)
+
+    def hung(self, now_s: float, running: Iterable[str]) -> list[tuple[str, str]]:
+        """The (service, why) to restart now among the ``running`` ones, each once per process.
+
+        When every running service that has reported is silent (and there are two or more),
+        the router hangs: only ``ROUTER`` is returned then.
+        """
+        with self._lock:
+            if ROUTER in self._condemned:
+                return []  # its restart gives every service a grace period; judge them after it
+            watched = {name: self._watches[name] for name in running if name in self._watches}
+            verdicts = {name: watch.assess(now_s) for name, watch in watched.items()}
+            reported = [name for name, watch in watched.items() if watch.last is not None]
+            if len(reported) >= 2 and all(verdicts[name].status == "silent" for name in reported):
+                self._condemned.add(ROUTER)
+                return [(ROUTER, f"no Health from any of {', '.join(sorted(reported))} for "
+                                 f"{self.settings.health_timeout_s:.1f} s")]
+            out = [(name, verdict.detail) for name, verdict in verdicts.items()
+                   if verdict.hung and name not in self._condemned]
+            self._condemned.update(name for name, _ in out)
+            return out
