@@ -74,8 +74,10 @@ class Observation:
         if not self.token.is_set():
             return False, "no liveliness token"
         with self._lock:
+            if self.received == 0:
+                return False, "liveliness token but no Health (a stopped or hung process, or a faked token)"
             if self.received < 2:
-                return False, f"liveliness token but {self.received} Health (a dead service, or a faked token)"
+                return False, "liveliness token but a single Health in the window (stopping or stopped?)"
             assessment = self.watch.assess(now_s)
         if assessment.status != "alive":
             return False, f"{assessment.status}: {assessment.detail}"

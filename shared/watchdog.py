@@ -111,6 +111,7 @@ class Watchdog:
         self.settings = settings or WatchdogSettings()
         self._watches: dict[str, HealthWatch] = {}
         self._condemned: set[str] = set()
+        self._router_grace_until_s = -float("inf")
         self._lock = threading.Lock()
 
     def started(self, service: str, now_s: float) -> None:
@@ -118,6 +119,7 @@ class Watchdog:
         with self._lock:
             self._condemned.discard(service)
             if service == ROUTER:
+                self._router_grace_until_s = now_s + self.settings.reconnect_grace_s
                 for watch in self._watches.values():
                     watch.grace(now_s, self.settings.reconnect_grace_s)
             else:
@@ -137,8 +139,8 @@ class Watchdog:
     def hung(self, now_s: float, running: Iterable[str]) -> list[tuple[str, str]]:
         """The (service, why) to restart now among the ``running`` ones, each once per process.
 
-        When every running service that has reported is silent (and there are two or more),
-        the router hangs: only ``ROUTER`` is returned then.
+        When no running service that has reported (two or more) was heard for
+        ``health_timeout_s``, the router hangs: only ``ROUTER`` is returned then.
         """
         with self._lock:
             if ROUTER in self._condemned:
@@ -146,11 +148,17 @@ class Watchdog:
             watched = {name: self._watches[name] for name in running if name in self._watches}
             verdicts = {name: watch.assess(now_s) for name, watch in watched.items()}
             reported = [name for name, watch in watched.items() if watch.last is not None]
-            if len(reported) >= 2 and all(verdicts[name].status == "silent" for name in reported):
+            newest_s = max((watched[name].last_s for name in reported), default=-float("inf"))
+            router_silent = now_s - newest_s > self.settings.health_timeout_s
+            if len(reported) >= 2 and router_silent and now_s >= self._router_grace_until_s:
                 self._condemned.add(ROUTER)
                 return [(ROUTER, f"no Health from any of {', '.join(sorted(reported))} for "
-                                 f"{self.settings.health_timeout_s:.1f} s")]
+                                 f"{now_s - newest_s:.1f} s")]
+            # A silent service is to blame only while the others' Health still comes through:
+            # when the router stops, each one falls silent at its own moment, a period apart.
+            bus_works = len(reported) < 2 or now_s - newest_s <= self.settings.health_timeout_s / 2
             out = [(name, verdict.detail) for name, verdict in verdicts.items()
-                   if verdict.hung and name not in self._condemned]
+                   if verdict.hung and name not in self._condemned
+                   and (verdict.status == "stalled" or bus_works)]
             self._condemned.update(name for name, _ in out)
             return out

@@ -61,7 +61,8 @@ def test_launcher_restarts_a_killed_service_and_stops_everything(tmp_path: Path,
         absent = subprocess.run(
             [sys.executable, "-m", "deploy.healthcheck", "tracker", "--timeout", "0.5", *bus_flags],
             cwd=ROOT, capture_output=True, text=True, timeout=30)
-        assert absent.returncode == 1 and "tracker has no liveliness token" in absent.stderr
+        assert absent.returncode == 1 and "tracker is not healthy" in absent.stderr
+        assert "no liveliness token" in absent.stderr
 
         killed = time.monotonic()
         os.kill(first, 9)
