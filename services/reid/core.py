@@ -114,6 +114,18 @@ class ReidCore:
         if track.pl < 2:
             self._awaiting_tracker_until = -np.inf
 
+    def on_tracker_restarted(self) -> None:
+        """A new tracker process came up: it has no target. Search for the enrolled face now and
+        send it the initial target (no wait for its silence to age, nor for an earlier hold)."""
+        self._last_track = None
+        self._last_track_s = -np.inf
+        self._tracker_has_target = False
+        self._awaiting_tracker_until = -np.inf
+        self._verify_until = -np.inf
+        self._next_detection_s = -np.inf
+        self._streak = 0
+        LOG.info("the tracker restarted: searching for the enrolled person to give it its target")
+
     # ---- state ------------------------------------------------------------------------------
     def mode(self, now_s: float) -> Mode:
         if self.enrolment is not None or self._pending_enrol is not None:

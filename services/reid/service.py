@@ -6,11 +6,16 @@ whether to search), ``EnrolRequest`` through the ``keys.enrol`` queryable. Outpu
 person, or when the tracker recovered from PL = 2 onto something that is not the enrolled face;
 ``Reacquired`` while PL = 2, and ``FaceGallery`` after enrolment and every
 ``gallery_publish_s``. The gallery is stored atomically at ``gallery_path`` whenever it changes.
+
+Recovery: re-id watches the tracker's liveliness token. When a tracker process comes back after
+its token went (a crash, a restart by the launcher's watchdog), the new tracker has no target:
+re-id searches for the enrolled face at once and sends it the initial target.
 """
 
 from __future__ import annotations
 
 import logging
+import threading
 import time
 from collections.abc import Callable
 from contextlib import ExitStack
@@ -42,6 +47,8 @@ class ReidService:
         self._clock = clock
         self._seq = 0
         self._last_gallery_publish_s = -float("inf")
+        self._tracker_gone = False
+        self._tracker_restarted = threading.Event()
         self._stack = ExitStack()
 
     def __enter__(self) -> ReidService:
@@ -53,7 +60,19 @@ class ReidService:
         self._reacquired = enter(bus.publisher(keys.reacquired))
         self._gallery = enter(bus.publisher(keys.gallery))
         enter(bus.serve(keys.enrol, self.request_enrol))
+        enter(bus.watch_alive(self._on_alive))
         return self
+
+    def _on_alive(self, service: str, alive: bool) -> None:
+        """Liveliness of the services (bus thread): note a tracker that comes back."""
+        if service != "tracker":
+            return
+        if not alive:
+            self._tracker_gone = True
+            log.warning("the tracker's liveliness token went")
+        elif self._tracker_gone:
+            self._tracker_gone = False
+            self._tracker_restarted.set()
 
     def __exit__(self, *exc: object) -> None:
         self._stack.close()
@@ -77,6 +96,10 @@ class ReidService:
     def poll(self, timeout: float = 0.1) -> StepResult | None:
         """One turn: read tracks, process the newest frame if any, publish what it produced."""
         now = self._clock()
+        if self._tracker_restarted.is_set():
+            self._tracker_restarted.clear()
+            self._tracks.drain()  # the old tracker's last words
+            self.core.on_tracker_restarted()
         tracks = self._tracks.drain()
         if tracks:
             self.core.on_track(tracks[-1], now)

@@ -282,3 +282,21 @@ def test_an_unreadable_stored_gallery_is_moved_aside(tmp_path, face_models) -> N
     assert load_stored_gallery(settings, face_models.files.recognizer_sha256) is None
     assert not stored.exists()
     assert [p.name.startswith("gallery.npz.unreadable-") for p in tmp_path.iterdir()] == [True]
+
+
+def test_a_restarted_tracker_gets_its_target_at_once(face_models, langer_frames, woman, tmp_path) -> None:
+    """The tracker's liveliness token went and came back (a new process): re-id searches right
+    away, without waiting for its tracks to go stale, and sends the new tracker its target."""
+    with rig(face_models, tmp_path, woman) as r:
+        token = r.bus.alive("tracker")
+        for rgb in langer_frames[4:8]:
+            r.step(rgb, pl=0)  # following well: re-id idles
+        token.close()
+        r.step(langer_frames[8], pl=None)
+        assert r.core.mode(r.clock.now) is Mode.IDLE       # its last track is still fresh
+        with r.bus.alive("tracker"):                     # the restarted tracker
+            for rgb in langer_frames[9:14]:
+                r.step(rgb, pl=None)
+        inits = r.inits.drain()
+        assert len(inits) == 1 and inits[0].source == "reid"
+        assert r.reacquired.drain() == []
