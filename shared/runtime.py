@@ -17,7 +17,8 @@ import signal
 import sys
 import threading
 import time
-from contextlib import ExitStack
+from collections.abc import Iterator
+from contextlib import ExitStack, contextmanager
 from dataclasses import dataclass
 from types import FrameType
 from typing import Literal
@@ -58,13 +59,36 @@ class Counters:
         return self.frames_in + self.frames_out + self.dropped + self.rejected + self.progress
 
 
+class StopFlag(threading.Event):
+    """``rt.stopping``. Every service loop checks it once per turn on the main thread, so those
+    checks count as progress: a loop that waits for input with a timeout still shows it turns,
+    a hung one (deadlock, endless computation, blocked call) does not. Checks from other threads
+    (the health thread, bus callbacks) do not count."""
+
+    def __init__(self) -> None:
+        super().__init__()
+        self.turns = 0
+        self._main = threading.main_thread()
+
+    def is_set(self) -> bool:
+        if threading.current_thread() is self._main:
+            self.turns += 1
+        return super().is_set()
+
+    def wait(self, timeout: float | None = None) -> bool:
+        if threading.current_thread() is self._main:
+            self.turns += 1
+        return super().wait(timeout)
+
+
 class ServiceRuntime:
     def __init__(self, name: str, settings: BusSettings, *, bus: ZenohBus | MemoryBus | None = None,
                  health_period: float = HEALTH_PERIOD_S, handle_signals: bool = True) -> None:
         self.name = name
         self.settings = settings
         self.counters = Counters()
-        self.stopping = threading.Event()
+        self.stopping = StopFlag()
+        self._allowance_s = 0.0
         self._given_bus = bus
         self._health_period = health_period
         self._handle_signals = handle_signals
@@ -89,6 +113,17 @@ class ServiceRuntime:
         sign that the loop still runs)."""
         self.counters.progress += 1
 
+    @contextmanager
+    def long_step(self, budget_s: float) -> Iterator[None]:
+        """Tell watchdogs that the loop may show no progress for up to ``budget_s`` (one long,
+        legitimate computation such as a tracker initialisation); longer still counts as hung."""
+        self._allowance_s = budget_s
+        try:
+            yield
+        finally:
+            self._allowance_s = 0.0
+            self.tick()
+
     def sleep(self, seconds: float) -> bool:
         """Wait ``seconds`` unless stopping; True if the service should go on."""
         return not self.stopping.wait(seconds)
@@ -110,7 +145,8 @@ class ServiceRuntime:
         return Health(stamp_ns=time.time_ns(), seq=self._seq, service=self.name, state=self._state,
                       frames_in=self.counters.frames_in, frames_out=self.counters.frames_out,
                       dropped=self.counters.dropped, rejected=rejected, detail=self._detail,
-                      progress=self.counters.work, inputs=self.bus.delivered)
+                      progress=self.counters.work + self.stopping.turns, inputs=self.bus.delivered,
+                      allowance_s=self._allowance_s)
 
     def _health_loop(self) -> None:
         with self.bus.publisher(self.bus.keys.health(self.name)) as publisher:

@@ -246,6 +246,8 @@ class Health(Message):
     detail: str = ""
     progress: int = Field(default=0, ge=0, description="work done by the service's loop (it alone advances it)")
     inputs: int = Field(default=0, ge=0, description="messages its subscriptions received (counted by the bus)")
+    allowance_s: float = Field(
+        default=0.0, ge=0.0, description="the loop is in a long step that may show no progress this long, s")
 
 
 class PersonState(Frozen):

@@ -7,7 +7,8 @@ counters: ``progress`` (advanced only by the service's own loop) and ``inputs`` 
 bus as messages arrive). So, per service:
 
 * no ``Health`` for ``health_timeout_s`` -> **silent** (stopped, dead, or cut off);
-* ``progress`` unchanged for ``stall_s`` while at least ``min_stalled_inputs`` inputs arrived
+* ``progress`` unchanged for ``stall_s`` (or the ``allowance_s`` of a long step the service
+  announced, e.g. a tracker initialisation) while at least ``min_stalled_inputs`` inputs arrived
   -> **stalled** (the loop hangs; its health thread still talks);
 * otherwise **alive** (or **starting** before its first ``Health``, **stopping** after its last).
 
@@ -98,7 +99,7 @@ class HealthWatch:
             return Assessment("silent", f"no Health for {silent:.1f} s")
         stuck = now_s - self._progress_since_s
         arrived = last.inputs - self._inputs_at_progress
-        if stuck > s.stall_s and arrived >= s.min_stalled_inputs:
+        if stuck > max(s.stall_s, last.allowance_s) and arrived >= s.min_stalled_inputs:
             return Assessment("stalled", f"progress stuck at {last.progress} for {stuck:.1f} s "
                                          f"while {arrived} inputs arrived")
         return Assessment("alive")

@@ -16,7 +16,7 @@ from pathlib import Path
 import pydantic
 
 from services.sim.camera import CameraSettings
-from services.sim.scenarios import SCENARIOS
+from services.sim.scenarios import ALL_SCENARIOS
 from services.sim.service import SimServiceSettings, Watchers, run
 from services.sim.simulation import SimSettings, Simulation
 from shared.keys import Keys
@@ -28,7 +28,7 @@ log = logging.getLogger("humanfollow.sim")
 
 def _service_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="sim", description="Simulated RGB-D camera, people and robot base.")
-    parser.add_argument("--scenario", default="short_disappearance", choices=sorted(SCENARIOS))
+    parser.add_argument("--scenario", default="short_disappearance", choices=sorted(ALL_SCENARIOS))
     parser.add_argument("--seed", type=int, default=1, help="seed of everything random")
     # not mutually exclusive: the last pacing flag wins, so a launcher can override a profile's
     pacing = parser.add_argument_group("pacing", "the last of these flags wins")
@@ -69,7 +69,7 @@ def _render(argv: list[str]) -> int:
 
     parser = argparse.ArgumentParser(prog="sim render",
                                      description="Render a scenario open-loop into an MCAP file.")
-    parser.add_argument("scenario", choices=sorted(SCENARIOS))
+    parser.add_argument("scenario", choices=sorted(ALL_SCENARIOS))
     parser.add_argument("--out", type=Path, required=True, help="MCAP file to write")
     parser.add_argument("--seed", type=int, default=1)
     parser.add_argument("--duration", type=float, help="sim seconds (default: the scenario's length)")
@@ -87,7 +87,7 @@ def _render(argv: list[str]) -> int:
 def _watch(argv: list[str]) -> int:
     parser = argparse.ArgumentParser(prog="sim watch",
                                      description="Render a scenario open-loop to a contact sheet/video, no bus.")
-    parser.add_argument("scenario", choices=sorted(SCENARIOS))
+    parser.add_argument("scenario", choices=sorted(ALL_SCENARIOS))
     parser.add_argument("--seed", type=int, default=1)
     parser.add_argument("--duration", type=float, help="sim seconds (default: the scenario's length)")
     parser.add_argument("--contact-sheet", type=Path, help="PNG, one tile per second")
@@ -99,7 +99,7 @@ def _watch(argv: list[str]) -> int:
         parser.error("give --contact-sheet and/or --video")
     settings = SimServiceSettings(scenario=args.scenario, seed=args.seed, contact_sheet=args.contact_sheet,
                                   video=args.video, open_loop=True, sim=_sim_settings(args))
-    sim = Simulation(SCENARIOS[args.scenario], args.seed, settings.sim)
+    sim = Simulation(ALL_SCENARIOS[args.scenario], args.seed, settings.sim)
     frames = sim.frame_count if args.duration is None else int(round(args.duration * settings.sim.fps))
     watchers = Watchers(settings)
     try:
@@ -119,7 +119,7 @@ def main(argv: list[str] | None = None) -> int:
     if argv[:1] == ["watch"]:
         return _watch(argv[1:])
     if argv[:1] == ["list"]:
-        for name, scenario in SCENARIOS.items():
+        for name, scenario in ALL_SCENARIOS.items():
             print(f"{name:22s} {scenario.duration_s:5.1f} s  {scenario.description}")  # noqa: T201 - CLI output
         return 0
     args = _service_parser().parse_args(argv)

@@ -191,12 +191,31 @@ def _indoor_route() -> Scenario:
         follow_distance_m=1.2, follow_max_speed=1.2)
 
 
+def _face_to_face() -> Scenario:
+    """Not the paper's: for the fault-injection suite (tests/closed_loop/test_faults.py)."""
+    robot = (1.0, -2.8, 0.0)
+    sway: list = []
+    for _ in range(40):
+        for y in (-2.45, -3.15):
+            sway += [Walk(to=(3.4, y), speed=0.5), Turn(yaw_deg=180.0), Pause(seconds=2.5)]
+    return Scenario(
+        name="face_to_face", map_name="hall", duration_s=360.0, robot_start=robot,
+        description="The target faces the robot ~1.2 m away and steps 0.7 m to one side and back, again and "
+                    "again (the robot turns after her): following with her face in view most of the time.",
+        people=(_target((3.4, -2.8), robot, sway),),
+        follow_distance_m=1.2, follow_max_speed=1.2)
+
+
 SCENARIOS = {s.name: s for s in (_turn_and_fast(), _short_disappearance(), _long_disappearance(),
                                  _distractor(), _indoor_route())}
+"""The paper's scenarios (``./run demo`` runs them all)."""
+EXTRA_SCENARIOS = {s.name: s for s in (_face_to_face(),)}
+"""Scenarios for tests beyond the paper's, run only by name."""
+ALL_SCENARIOS = {**SCENARIOS, **EXTRA_SCENARIOS}
 
 
 def get_scenario(name: str) -> Scenario:
     try:
-        return SCENARIOS[name]
+        return ALL_SCENARIOS[name]
     except KeyError:
-        raise ValueError(f"unknown scenario {name!r}; known: {', '.join(SCENARIOS)}") from None
+        raise ValueError(f"unknown scenario {name!r}; known: {', '.join(ALL_SCENARIOS)}") from None

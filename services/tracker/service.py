@@ -37,6 +37,10 @@ from shared.schemas import Ack, Box, Reacquired, RGBDFrame, TargetInit, TargetTr
 
 log = logging.getLogger("humanfollow.tracker")
 
+INIT_ALLOWANCE_S = 10.0
+"""An ECO initialisation (feature extraction, factorised-convolution optimisation) takes 0.3-2.5 s
+here depending on the load; the loop shows no progress meanwhile, and may show none this long."""
+
 
 class AdapterSettings(BaseModel):
     """How the adapter starts and feeds the tracker."""
@@ -196,9 +200,10 @@ class TrackerService:
             init, image = due
             on_this_frame = image is frame.rgb
             try:
-                started = self.following.start(image, _xywh(init.box),
-                                               frame.depth if on_this_frame else None,
-                                               frame.intrinsics.depth_scale)
+                with self.rt.long_step(INIT_ALLOWANCE_S):  # the watchdog must not take it for a hang
+                    started = self.following.start(image, _xywh(init.box),
+                                                   frame.depth if on_this_frame else None,
+                                                   frame.intrinsics.depth_scale)
             except Exception as error:  # noqa: BLE001 - a bad box must not stop the service; old target stays
                 self.rt.counters.rejected += 1
                 log.error("init from %s on box %s failed: %s", init.source, init.box, error)

@@ -107,3 +107,12 @@ def test_one_service_is_never_taken_for_the_router() -> None:
     dog.started("motion", 0.0)
     dog.on_health(health(1, 1, 1, "motion"), 0.5)
     assert [name for name, _ in dog.hung(2.0, running=("motion",))] == ["motion"]
+
+
+def test_a_long_step_the_service_announced_is_not_a_stall_until_its_allowance_is_spent() -> None:
+    watch = HealthWatch(SETTINGS, 0.0)
+    for seq, t in enumerate((0.0, 1.0, 2.0, 4.0, 6.0, 8.0, 10.0, 11.0), start=1):
+        watch.on_health(Health(stamp_ns=seq, seq=seq, service="tracker", state="running", frames_in=0,
+                               frames_out=0, dropped=0, rejected=0, progress=5, inputs=seq * 30,
+                               allowance_s=10.0), t)
+        assert watch.assess(t).status == ("stalled" if t > 10.0 else "alive"), t
