@@ -39,6 +39,9 @@ LOG = logging.getLogger("launcher")
 
 
 _PR_SET_PDEATHSIG = 1
+STARVED_AFTER_S = 0.5
+"""A supervision step this much later than due (0.1 s) means the machine starved us, and every
+service's Health was late as well: the watchdog then judges nothing for a moment."""
 
 
 def _die_with_parent() -> None:
@@ -123,6 +126,7 @@ class Supervisor:
                  watchdog: Watchdog | None = None) -> None:
         self.children = [Child(spec) for spec in specs]
         self.watchdog = watchdog
+        self._last_watch_s: float | None = None
         self.policy = policy
         self.output = output
         self.grace_s = grace_s
@@ -212,6 +216,12 @@ class Supervisor:
     def _kill_hung(self, now: float) -> None:
         """SIGKILL what the watchdog judges hung; the next ``step`` reaps and restarts it."""
         if self.watchdog is None:
+            return
+        gap, self._last_watch_s = now - (self._last_watch_s or now), now
+        if gap > STARVED_AFTER_S:  # we were not scheduled: nobody's Health could be judged fairly
+            LOG.warning("the launcher was not scheduled for %.1f s: judging no hang for %.1f s", gap,
+                        self.watchdog.settings.health_timeout_s)
+            self.watchdog.pause(now, self.watchdog.settings.health_timeout_s)
             return
         running = {child.spec.name: child for child in self.children
                    if child.running and child.restart_at is None and not child.finished}

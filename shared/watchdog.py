@@ -44,8 +44,11 @@ class WatchdogSettings(BaseModel):
         default=3, ge=1, description="inputs that must arrive without progress before a loop counts as stalled")
     first_health_s: float = Field(
         default=60.0, gt=0.0, description="a started process must publish its first Health within this, s")
+    router_timeout_s: float = Field(
+        default=1.5, gt=0.0, description="no Health from any service this long -> the router hangs, s")
     reconnect_grace_s: float = Field(
-        default=5.0, gt=0.0, description="after a router restart, time the services get to report again, s")
+        default=3.0, gt=0.0,
+        description="after a restarted router passes the first Health, time the others get to report again, s")
 
 
 @dataclass(frozen=True)
@@ -112,7 +115,8 @@ class Watchdog:
         self.settings = settings or WatchdogSettings()
         self._watches: dict[str, HealthWatch] = {}
         self._condemned: set[str] = set()
-        self._router_grace_until_s = -float("inf")
+        self._grace_until_s = -float("inf")
+        self._router_started_s: float | None = None  # a restarted router no Health has passed yet
         self._lock = threading.Lock()
 
     def started(self, service: str, now_s: float) -> None:
@@ -120,17 +124,30 @@ class Watchdog:
         with self._lock:
             self._condemned.discard(service)
             if service == ROUTER:
-                self._router_grace_until_s = now_s + self.settings.reconnect_grace_s
-                for watch in self._watches.values():
-                    watch.grace(now_s, self.settings.reconnect_grace_s)
+                self._router_started_s = now_s  # nothing is judged until Health flows again
             else:
                 self._watches[service] = HealthWatch(self.settings, now_s)
+
+    def pause(self, now_s: float, seconds: float) -> None:
+        """Judge nothing for ``seconds``: the watcher itself was not scheduled (a starved machine
+        delays every Health at once, which would look like a hung router)."""
+        with self._lock:
+            self._grace_all(now_s, seconds)
+
+    def _grace_all(self, now_s: float, seconds: float) -> None:
+        self._grace_until_s = max(self._grace_until_s, now_s + seconds)
+        for watch in self._watches.values():
+            watch.grace(now_s, seconds)
 
     def on_health(self, health: Health, now_s: float) -> None:
         with self._lock:
             watch = self._watches.get(health.service)
-            if watch is not None:
-                watch.on_health(health, now_s)
+            if watch is None:
+                return
+            if self._router_started_s is not None:  # the first Health through the new router
+                self._router_started_s = None
+                self._grace_all(now_s, self.settings.reconnect_grace_s)
+            watch.on_health(health, now_s)
 
     def assess(self, service: str, now_s: float) -> Assessment:
         with self._lock:
@@ -141,17 +158,26 @@ class Watchdog:
         """The (service, why) to restart now among the ``running`` ones, each once per process.
 
         When no running service that has reported (two or more) was heard for
-        ``health_timeout_s``, the router hangs: only ``ROUTER`` is returned then.
+        ``router_timeout_s``, the router hangs: only ``ROUTER`` is returned then. After the
+        router's restart nothing is judged until a Health comes through it again (then every
+        service gets ``reconnect_grace_s``), or ``first_health_s`` passed without one.
         """
         with self._lock:
             if ROUTER in self._condemned:
                 return []  # its restart gives every service a grace period; judge them after it
+            if self._router_started_s is not None:
+                waited = now_s - self._router_started_s
+                if waited <= self.settings.first_health_s:
+                    return []
+                self._condemned.add(ROUTER)
+                return [(ROUTER, f"no service reconnected {waited:.0f} s after its start")]
+            if now_s < self._grace_until_s:
+                return []
             watched = {name: self._watches[name] for name in running if name in self._watches}
             verdicts = {name: watch.assess(now_s) for name, watch in watched.items()}
             reported = [name for name, watch in watched.items() if watch.last is not None]
             newest_s = max((watched[name].last_s for name in reported), default=-float("inf"))
-            router_silent = now_s - newest_s > self.settings.health_timeout_s
-            if len(reported) >= 2 and router_silent and now_s >= self._router_grace_until_s:
+            if len(reported) >= 2 and now_s - newest_s > self.settings.router_timeout_s:
                 self._condemned.add(ROUTER)
                 return [(ROUTER, f"no Health from any of {', '.join(sorted(reported))} for "
                                  f"{now_s - newest_s:.1f} s")]

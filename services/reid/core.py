@@ -7,7 +7,9 @@ Modes, decided on every frame:
   the initial target (upper body of the enrolled face, for ``TargetInit``).
 * searching — a gallery exists and the tracker's latest (fresh) ``TargetTrack`` says PL = 2, or
   no tracker target exists yet in this run after the gallery was loaded from disk (so a restart
-  finds the person again). Faces are detected at ``search_rate_hz``; the best gallery match
+  finds the person again; a tracker that reports within ``track_stale_s`` of re-id's start
+  keeps its target), or a new tracker process came up (``on_tracker_restarted``). Faces are
+  detected at ``search_rate_hz``; the best gallery match
   above ``match_threshold`` in ``consecutive_matches`` detections in a row emits a reacquisition
   (or the initial target when the tracker has none yet). Detections without any usable face
   (small or turned faces flicker in and out) neither count nor break the run; a face that does
@@ -91,6 +93,7 @@ class ReidCore:
         self._awaiting_tracker_until = -np.inf
         self._verify_until = -np.inf
         self._tracker_has_target = False
+        self._startup_until_s: float | None = None  # set on the first frame
         self._last_sample_frame: tuple[RGBDFrame, np.ndarray | None] | None = None
         if gallery is None and settings.enrol_on_start:
             self._pending_enrol = (None,)
@@ -124,13 +127,23 @@ class ReidCore:
         self._verify_until = -np.inf
         self._next_detection_s = -np.inf
         self._streak = 0
+        self._startup_until_s = -np.inf
         LOG.info("the tracker restarted: searching for the enrolled person to give it its target")
+
+    def on_tracker_busy(self, now_s: float) -> None:
+        """The tracker is in a long initialisation (its Health says so): no tracks meanwhile,
+        and that is no reason to send it yet another target."""
+        self._awaiting_tracker_until = max(self._awaiting_tracker_until, now_s + self.settings.reacquire_hold_s)
 
     # ---- state ------------------------------------------------------------------------------
     def mode(self, now_s: float) -> Mode:
         if self.enrolment is not None or self._pending_enrol is not None:
             return Mode.ENROLLING
         if self.gallery is None or now_s < self._awaiting_tracker_until:
+            return Mode.IDLE
+        if self._last_track is None and self._startup_until_s is not None and now_s < self._startup_until_s:
+            # Just started (re-id restarted?): a running tracker reports within track_stale_s;
+            # re-initialising it blindly would stop the robot for an initialisation.
             return Mode.IDLE
         track_fresh = now_s - self._last_track_s <= self.settings.track_stale_s
         if track_fresh and self._last_track is not None and self._last_track.pl == 2:
@@ -156,6 +169,8 @@ class ReidCore:
     # ---- frames -----------------------------------------------------------------------------
     def on_frame(self, frame: RGBDFrame, now_s: float | None = None) -> StepResult:
         now_s = time.monotonic() if now_s is None else now_s
+        if self._startup_until_s is None:
+            self._startup_until_s = now_s + self.settings.track_stale_s
         with self._enrol_lock:
             pending, self._pending_enrol = self._pending_enrol, None
         if pending is not None:

@@ -9,7 +9,9 @@ person, or when the tracker recovered from PL = 2 onto something that is not the
 
 Recovery: re-id watches the tracker's liveliness token. When a tracker process comes back after
 its token went (a crash, a restart by the launcher's watchdog), the new tracker has no target:
-re-id searches for the enrolled face at once and sends it the initial target.
+re-id searches for the enrolled face at once and sends it the initial target. While the
+tracker's ``Health`` announces a long step (its initialisation, ``allowance_s``), re-id sends it
+nothing more: it would only start over.
 """
 
 from __future__ import annotations
@@ -26,7 +28,7 @@ from services.reid.core import ReidCore, Sighting, StepResult
 from services.reid.gallery import Gallery, save_gallery
 from services.reid.settings import ReidSettings
 from shared.runtime import ServiceRuntime
-from shared.schemas import Ack, Box, EnrolRequest, FaceGallery, Reacquired, TargetInit
+from shared.schemas import Ack, Box, EnrolRequest, FaceGallery, Health, Reacquired, TargetInit
 
 log = logging.getLogger("humanfollow.reid")
 
@@ -49,6 +51,7 @@ class ReidService:
         self._last_gallery_publish_s = -float("inf")
         self._tracker_gone = False
         self._tracker_restarted = threading.Event()
+        self._tracker_busy = False
         self._stack = ExitStack()
 
     def __enter__(self) -> ReidService:
@@ -61,7 +64,12 @@ class ReidService:
         self._gallery = enter(bus.publisher(keys.gallery))
         enter(bus.serve(keys.enrol, self.request_enrol))
         enter(bus.watch_alive(self._on_alive))
+        enter(bus.subscribe(keys.health("tracker"), self._on_tracker_health))
         return self
+
+    def _on_tracker_health(self, health: Health) -> None:
+        """(bus thread) An announced long step of the tracker is its initialisation."""
+        self._tracker_busy = health.allowance_s > 0
 
     def _on_alive(self, service: str, alive: bool) -> None:
         """Liveliness of the services (bus thread): note a tracker that comes back."""
@@ -100,6 +108,8 @@ class ReidService:
             self._tracker_restarted.clear()
             self._tracks.drain()  # the old tracker's last words
             self.core.on_tracker_restarted()
+        if self._tracker_busy:
+            self.core.on_tracker_busy(now)
         tracks = self._tracks.drain()
         if tracks:
             self.core.on_track(tracks[-1], now)

@@ -16,7 +16,7 @@ from services.reid.service import ReidService
 from services.reid.settings import ReidSettings
 from shared.membus import MemoryBus
 from shared.runtime import ServiceRuntime
-from shared.schemas import Box, EnrolRequest, TargetTrack
+from shared.schemas import Box, EnrolRequest, Health, TargetTrack
 from shared.settings import BusSettings
 from tests.reid.conftest import enrol_from_images, make_frame
 
@@ -183,11 +183,25 @@ def test_after_a_restart_the_stored_person_is_found_without_a_tracker(face_model
                                                                       langer_frames, woman,
                                                                       tmp_path) -> None:
     with rig(face_models, tmp_path, woman) as r:
+        r.step(langer_frames[3], pl=None)
+        assert r.core.mode(r.clock.now) is Mode.IDLE  # a running tracker would report by now
+        r.clock.now += r.settings.track_stale_s       # it does not: no tracker target exists yet
         for rgb in langer_frames[4:9]:
-            r.step(rgb, pl=None)  # no tracker target exists yet
+            r.step(rgb, pl=None)
         inits = r.inits.drain()
         assert len(inits) == 1 and inits[0].source == "reid"
         assert r.reacquired.drain() == []
+
+
+def test_a_restarted_reid_leaves_a_tracking_tracker_alone(face_models, langer_frames, woman, tmp_path) -> None:
+    """Re-id restarted while the tracker follows: its first frames come before the first track;
+    it must not re-initialise the tracker (the robot would stop for the initialisation)."""
+    with rig(face_models, tmp_path, woman) as r:
+        for rgb in langer_frames[3:6]:
+            r.step(rgb, pl=None)                      # frames before the tracker's next track
+        for rgb in langer_frames[6:12]:
+            r.step(rgb, pl=0)
+        assert r.inits.drain() == [] and r.reacquired.drain() == []
 
 
 def test_a_tracker_that_falls_silent_gets_a_new_initial_target(face_models, langer_frames,
@@ -300,3 +314,22 @@ def test_a_restarted_tracker_gets_its_target_at_once(face_models, langer_frames,
         inits = r.inits.drain()
         assert len(inits) == 1 and inits[0].source == "reid"
         assert r.reacquired.drain() == []
+
+
+def test_no_second_target_while_the_tracker_initialises(face_models, langer_frames, woman, tmp_path) -> None:
+    """The tracker's Health announces its initialisation (a long step): re-id does not send it
+    another target meanwhile, even once its hold has passed without a track."""
+    with rig(face_models, tmp_path, woman) as r, r.bus.publisher(r.bus.keys.health("tracker")) as health:
+        r.step(langer_frames[3], pl=None)
+        r.clock.now += r.settings.track_stale_s
+        for rgb in langer_frames[4:9]:
+            r.step(rgb, pl=None)
+        assert len(r.inits.drain()) == 1
+        busy = Health(stamp_ns=1, seq=1, service="tracker", state="running", frames_in=0, frames_out=0,
+                      dropped=0, rejected=0, allowance_s=10.0)
+        for _ in range(3):
+            health.put(busy)
+            r.clock.now += r.settings.reacquire_hold_s
+            for rgb in langer_frames[9:14]:
+                r.step(rgb, pl=None)
+        assert r.inits.drain() == []

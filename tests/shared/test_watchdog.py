@@ -6,7 +6,7 @@ from shared.schemas import Health
 from shared.watchdog import ROUTER, HealthWatch, Watchdog, WatchdogSettings
 
 SETTINGS = WatchdogSettings(health_timeout_s=1.0, stall_s=1.5, min_stalled_inputs=3, first_health_s=10.0,
-                            reconnect_grace_s=5.0)
+                            reconnect_grace_s=3.0)
 
 
 def health(seq: int, progress: int, inputs: int, service: str = "tracker", state: str = "running") -> Health:
@@ -90,16 +90,35 @@ def test_every_service_silent_at_once_is_the_router_and_its_restart_gives_them_t
         for name in ("tracker", "motion", "reid"):
             dog.on_health(health(int(t * 4), int(t * 40), int(t * 40), name), t)
     running = ("tracker", "motion", "reid")
-    assert dog.hung(1.9, running) == []
-    verdict = dog.hung(2.1, running)
-    assert [name for name, _ in verdict] == [ROUTER]
-    assert dog.hung(2.2, running) == []                                  # nothing more until it is back
-    dog.started(ROUTER, 2.5)
-    assert dog.hung(7.0, running) == []                                  # reconnect grace
-    for seq, t in enumerate((7.2, 7.9, 8.5), start=100):
+    assert dog.hung(2.4, running) == []                                  # each one is silent, not blamed
+    verdict = dog.hung(2.6, running)
+    assert [name for name, _ in verdict] == [ROUTER] and "for 1.6 s" in verdict[0][1]
+    assert dog.hung(2.7, running) == []                                  # nothing more until it is back
+    dog.started(ROUTER, 2.8)
+    assert dog.hung(10.0, running) == []                                 # waiting for Health to flow again
+    for seq, t in enumerate((10.5, 11.0, 12.0, 13.0, 13.4), start=100):
         dog.on_health(health(seq, seq * 5, seq * 5, "motion"), t)
         dog.on_health(health(seq, seq * 5, seq * 5, "reid"), t)
-    assert [name for name, _ in dog.hung(8.6, running)] == ["tracker"]  # did not come back
+        assert dog.hung(t, running) == []                                # grace: 3 s from the first one
+    assert [name for name, _ in dog.hung(13.6, running)] == ["tracker"]  # it did not come back
+
+
+def test_a_router_no_service_reconnects_to_is_restarted_again() -> None:
+    dog = Watchdog(SETTINGS)
+    dog.started("motion", 0.0)
+    dog.started(ROUTER, 1.0)
+    assert dog.hung(10.9, ("motion",)) == []
+    assert [name for name, _ in dog.hung(11.1, ("motion",))] == [ROUTER]
+
+
+def test_a_starved_watcher_pauses_judgement() -> None:
+    dog = Watchdog(SETTINGS)
+    for name in ("tracker", "motion"):
+        dog.started(name, 0.0)
+        dog.on_health(health(1, 1, 1, name), 0.5)
+    dog.pause(2.0, 1.0)
+    assert dog.hung(2.9, ("tracker", "motion")) == []
+    assert [name for name, _ in dog.hung(4.5, ("tracker", "motion"))] == [ROUTER]
 
 
 def test_one_service_is_never_taken_for_the_router() -> None:
