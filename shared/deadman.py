@@ -44,6 +44,7 @@ class Deadman:
         self._last_command_s: float | None = None
         self._motion_alive: bool | None = None  # None: no liveliness information (yet)
         self._engaged = True
+        self._engaged_at_s = -float("inf")
         self._reason = "no command yet"
         self._reported = True  # the initial engagement is the normal state, not a trip
         self.trips = 0
@@ -55,10 +56,13 @@ class Deadman:
         with self._lock:
             return self._engaged
 
-    def on_command(self, now_s: float) -> bool:
-        """A command from motion arrived; False when it must not be applied (motion is gone)."""
+    def on_command(self, now_s: float, arrived_s: float | None = None) -> bool:
+        """A command from motion, received at ``arrived_s`` (default: ``now_s``), is about to be
+        applied; False when it must not be: motion is gone, or it had arrived before the deadman
+        engaged (it waited in a queue while the caller was blocked: stale)."""
         with self._lock:
-            if self._motion_alive is False:
+            arrived_s = now_s if arrived_s is None else arrived_s
+            if self._motion_alive is False or (self._engaged and arrived_s <= self._engaged_at_s):
                 self.refused += 1
                 return False
             self._last_command_s = now_s
@@ -67,11 +71,10 @@ class Deadman:
 
     def on_liveliness(self, alive: bool, now_s: float) -> None:
         """Motion's liveliness token appeared (``alive``) or vanished."""
-        del now_s  # the time of a vanishing token changes nothing: the base stops at once
         with self._lock:
             self._motion_alive = alive
             if not alive and not self._engaged:
-                self._engage("motion's liveliness token went")
+                self._engage("motion's liveliness token went", now_s)
 
     def check(self, now_s: float) -> str | None:
         """Engage on a silence longer than the timeout; returns why, once per engagement."""
@@ -80,12 +83,12 @@ class Deadman:
                 silence = now_s - self._last_command_s
                 if silence > self.settings.timeout_s:
                     self._engage(f"no command from motion for {silence:.2f} s "
-                                 f"(limit {self.settings.timeout_s:.2f} s)")
+                                 f"(limit {self.settings.timeout_s:.2f} s)", now_s)
             if self._reported:
                 return None
             self._reported = True
             return self._reason
 
-    def _engage(self, reason: str) -> None:
-        self._engaged, self._reason, self._reported = True, reason, False
+    def _engage(self, reason: str, now_s: float) -> None:
+        self._engaged, self._engaged_at_s, self._reason, self._reported = True, now_s, reason, False
         self.trips += 1

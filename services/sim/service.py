@@ -19,7 +19,8 @@ from __future__ import annotations
 import logging
 import threading
 import time
-from contextlib import nullcontext
+from collections.abc import Iterator
+from contextlib import contextmanager, nullcontext
 from pathlib import Path
 from typing import Literal
 
@@ -30,7 +31,7 @@ from services.sim.simulation import SimSettings, SimStep, Simulation
 from services.sim.viewer import ContactSheet, Video
 from shared.bus import ZenohBus
 from shared.deadman import Deadman, DeadmanSettings
-from shared.delivery import Closer, Queue
+from shared.delivery import Queue
 from shared.membus import MemoryBus
 from shared.runtime import Counters
 from shared.schemas import TargetTrack, VelocityCommand
@@ -105,9 +106,9 @@ def run(bus: ZenohBus | MemoryBus, settings: SimServiceSettings, stopping: threa
     watchers = Watchers(settings)
     deadman = Deadman(settings.deadman)
     published = 0
-    with watch_motion(bus, deadman), bus.publisher(keys.frames) as frames, bus.publisher(keys.ground_truth) as truths, \
-            bus.publisher(keys.odometry) as odometry, bus.publisher(keys.slam_pose) as slam, \
-            bus.queue(keys.cmd_vel, maxsize=64) as commands, \
+    with base_deadman(bus, sim, deadman) as arrivals, bus.publisher(keys.frames) as frames, \
+            bus.publisher(keys.ground_truth) as truths, bus.publisher(keys.odometry) as odometry, \
+            bus.publisher(keys.slam_pose) as slam, bus.queue(keys.cmd_vel, maxsize=64) as commands, \
             (bus.queue(keys.tracks, maxsize=64) if settings.pacing == "lockstep" else nullcontext()) as tracks:
         # only lockstep reads the tracker's results: an unread queue would overflow every frame
         start = time.monotonic()
@@ -117,7 +118,7 @@ def run(bus: ZenohBus | MemoryBus, settings: SimServiceSettings, stopping: threa
                 received = commands.drain()
                 if not settings.open_loop:
                     used = apply_commands(sim, received)
-                    hold_base_on_silence(sim, deadman, used)
+                    hold_base_on_silence(sim, deadman, used, arrivals)
                     if counters is not None:
                         counters.frames_in += used
                 step = sim.step()
@@ -136,7 +137,7 @@ def run(bus: ZenohBus | MemoryBus, settings: SimServiceSettings, stopping: threa
                 elif settings.pacing == "lockstep":
                     timeout = settings.lockstep_timeout_s if tracking else settings.lockstep_startup_wait_s
                     tracking = _wait_for_track(tracks, step.index, timeout, stopping) or tracking
-                    _wait_for_command(commands, sim, settings, counters, deadman)
+                    _wait_for_command(commands, sim, settings, counters, deadman, arrivals)
         finally:
             watchers.close()
     log.info("published %d frames of %s (seed %d)", published, settings.scenario, settings.seed)
@@ -159,34 +160,72 @@ def _wait_for_track(tracks: Queue[TargetTrack], frame_seq: int, timeout_s: float
 
 
 def _wait_for_command(commands: Queue[VelocityCommand], sim: Simulation, settings: SimServiceSettings,
-                      counters: Counters | None, deadman: Deadman) -> None:
+                      counters: Counters | None, deadman: Deadman, arrivals: Arrivals) -> None:
     """Lockstep: give the controller a moment to answer the new track."""
     if settings.open_loop or settings.lockstep_command_wait_s <= 0:
         return
     command = commands.get(timeout=settings.lockstep_command_wait_s)
     used = 0 if command is None else apply_commands(sim, [command])
-    hold_base_on_silence(sim, deadman, used)
+    hold_base_on_silence(sim, deadman, used, arrivals)
     if counters is not None:
         counters.frames_in += used
 
 
 # --- the base's deadman (shared.deadman) -----------------------------------------------------------
-def watch_motion(bus: ZenohBus | MemoryBus, deadman: Deadman) -> Closer:
-    """Feed motion's liveliness token to the deadman (on the transport's thread)."""
+DEADMAN_CHECK_S = 0.02
+"""How often the deadman's own thread looks at the silence (the loop may be blocked meanwhile)."""
+
+
+class Arrivals:
+    """When the newest command reached this process (stamped on the bus's thread, so commands
+    that queued while the loop was blocked are known to be old)."""
+
+    def __init__(self) -> None:
+        self.newest_s = -float("inf")
+
+    def on_command(self, _command: VelocityCommand) -> None:
+        self.newest_s = time.monotonic()
+
+
+@contextmanager
+def base_deadman(bus: ZenohBus | MemoryBus, sim: Simulation, deadman: Deadman) -> Iterator[Arrivals]:
+    """Motion's liveliness token feeds the deadman, and a thread of its own stops the base the
+    moment it trips, even while the simulation loop is blocked (a put to a stalled router)."""
+    done = threading.Event()
+    arrivals = Arrivals()
+
     def on_alive(service: str, alive: bool) -> None:
         if service == "motion":
             deadman.on_liveliness(alive, time.monotonic())
 
-    return bus.watch_alive(on_alive)
+    def watch() -> None:
+        while not done.wait(DEADMAN_CHECK_S):
+            _stop_on_trip(sim, deadman, time.monotonic())
+
+    thread = threading.Thread(target=watch, name="sim-deadman", daemon=True)
+    with bus.watch_alive(on_alive), bus.subscribe(bus.keys.cmd_vel, arrivals.on_command):
+        thread.start()
+        try:
+            yield arrivals
+        finally:
+            done.set()
+            thread.join(1.0)
 
 
-def hold_base_on_silence(sim: Simulation, deadman: Deadman, commands_used: int) -> None:
+def _stop_on_trip(sim: Simulation, deadman: Deadman, now: float) -> bool:
+    """Zero the base if the deadman has just tripped; True then."""
+    reason = deadman.check(now)
+    if reason is None:
+        return False
+    sim.command(0.0, 0.0)
+    log.warning("deadman: %s: base stopped", reason)
+    return True
+
+
+def hold_base_on_silence(sim: Simulation, deadman: Deadman, commands_used: int, arrivals: Arrivals) -> None:
     """After the commands of this turn: zero the base while the deadman is engaged."""
     now = time.monotonic()
     if commands_used:
-        deadman.on_command(now)
-    reason = deadman.check(now)
-    if reason is not None:
-        log.warning("deadman: %s: base stopped", reason)
-    if deadman.engaged:
+        deadman.on_command(now, min(now, arrivals.newest_s))
+    if not _stop_on_trip(sim, deadman, now) and deadman.engaged:
         sim.command(0.0, 0.0)

@@ -80,6 +80,7 @@ class Outcome:
     name: str
     sig: str
     zero_s: float | None        # fault -> base commanded zero (None: it was not stopped)
+    spawn_s: float              # fault -> the launcher started a new process
     restart_s: float            # fault -> the new process running
     follow_s: float | None      # restart -> following the target again
     how: str                    # what stopped the base
@@ -109,12 +110,12 @@ def system(tmp_path_factory: pytest.TempPathFactory) -> Iterator[tuple[FaultGrap
 def _log_table() -> None:
     if not OUTCOMES:
         return
-    rows = ["| fault | time to zero | restarted after | following again after the restart |",
-            "|---|---|---|---|"]
+    rows = ["| fault | base commanded zero after | new process started after | running after "
+            "| following the target again, after the restart |", "|---|---|---|---|---|"]
     for o in OUTCOMES:
         zero = "not stopped (cannot affect it)" if o.zero_s is None else f"{o.zero_s:.2f} s ({o.how})"
         follow = "-" if o.follow_s is None else f"{o.follow_s:.2f} s"
-        rows.append(f"| {o.sig} {o.name} | {zero} | {o.restart_s:.2f} s | {follow} |")
+        rows.append(f"| {o.sig} {o.name} | {zero} | {o.spawn_s:.2f} s | {o.restart_s:.2f} s | {follow} |")
     log.info("fault table:\n%s", "\n".join(rows))
 
 
@@ -171,18 +172,22 @@ def test_fault(system: tuple[FaultGraph, Watch, ServiceProcess], name: str, sig:
     fault_at = time.monotonic()
     os.kill(pid, sig)
     zero_at, how = _zero_at(watch, sim, fault_at, timeout=3.0) if name in AFFECT_THE_BASE else (None, "")
+    assert graph.launcher is not None
+    spawned = graph.launcher.wait_for(rf"started {name} \(pid \d+\)", 30.0, after=fault_at)
     restarted = graph.wait_restarted(name, after=fault_at)
     assert graph.pid(name) != pid, f"the launcher did not start a new {name}"
     follow_at = _wait_following_target(watch, restarted, timeout=15.0)
-    outcome = Outcome(name, sig.name, None if zero_at is None else zero_at - fault_at, restarted - fault_at,
+    outcome = Outcome(name, sig.name, None if zero_at is None else zero_at - fault_at, spawned - fault_at,
+                      restarted - fault_at,
                       None if follow_at is None else follow_at - restarted, how)
     OUTCOMES.append(outcome)
     if name not in AFFECT_THE_BASE:
         stops = [c.reason for t, c in watch.snapshot().commands if fault_at <= t <= restarted and stopped(c)]
         log.info("%s %s: %d zero commands (%s) between the fault and the restart", sig.name, name, len(stops),
                  ", ".join(sorted(set(stops))) or "none")
-    log.info("%s %s: zero after %s, running again after %.2f s, following again %s s after that (%s)",
-             sig.name, name, None if zero_at is None else round(zero_at - fault_at, 3), restarted - fault_at,
+    log.info("%s %s: zero after %s, new process after %.2f s, running after %.2f s, following again %s s "
+             "after that (%s)", sig.name, name, None if zero_at is None else round(zero_at - fault_at, 3),
+             spawned - fault_at, restarted - fault_at,
              None if follow_at is None else round(follow_at - restarted, 2), how or "-")
     context = "\n".join(line for line in graph.output().splitlines()[-60:] if not re.search(r"status ", line))
     if name in AFFECT_THE_BASE:

@@ -51,3 +51,11 @@ def test_default_timeout_and_validation() -> None:
     assert DeadmanSettings().timeout_s == DEFAULT_TIMEOUT_S == 0.3
     with pytest.raises(ValueError):
         DeadmanSettings(timeout_s=0.0)
+
+
+def test_a_command_that_arrived_before_the_trip_is_stale_and_refused() -> None:
+    deadman = Deadman(DeadmanSettings(timeout_s=0.3))
+    deadman.on_command(0.0)
+    assert deadman.check(0.4) is not None
+    assert not deadman.on_command(1.5, arrived_s=0.35) and deadman.engaged   # queued while blocked
+    assert deadman.on_command(1.5, arrived_s=1.45) and not deadman.engaged   # a fresh one

@@ -27,7 +27,7 @@ class Stamped(logging.Handler):
 
 
 def _drive_then_fail(bus: MemoryBus, drive_s: float, drop_token: bool, sim_running: threading.Event,
-                     done: threading.Event) -> list[float]:
+                     motion_done: threading.Event, done: threading.Event) -> list[float]:
     """Motion: token up, 0.5 m/s at 20 Hz for ``drive_s`` once the simulator runs, then silence
     (and the token gone)."""
     ended: list[float] = []
@@ -41,6 +41,7 @@ def _drive_then_fail(bus: MemoryBus, drive_s: float, drop_token: bool, sim_runni
             commands.put(VelocityCommand(stamp_ns=seq, seq=seq, linear=0.5, angular=0.0, reason="following"))
             time.sleep(0.05)
     ended.append(time.monotonic())
+    motion_done.set()
     if drop_token:
         token.close()
     done.wait(5.0)
@@ -48,28 +49,35 @@ def _drive_then_fail(bus: MemoryBus, drive_s: float, drop_token: bool, sim_runni
     return ended
 
 
-@pytest.mark.parametrize(("drop_token", "message", "within_s"), [
-    (False, "no command from motion for", 0.3 + 0.1),   # timeout + a frame + scheduling
-    (True, "motion's liveliness token went", 0.1),
+@pytest.mark.parametrize(("drop_token", "block", "message", "within_s"), [
+    (False, False, "no command from motion for", 0.3 + 0.1),   # timeout + a frame + scheduling
+    (True, False, "motion's liveliness token went", 0.1),
+    (False, True, "no command from motion for", 0.3 + 0.1),    # the loop blocked in a put meanwhile
 ])
-def test_the_base_stops_by_itself(drop_token: bool, message: str, within_s: float) -> None:
+def test_the_base_stops_by_itself(drop_token: bool, block: bool, message: str, within_s: float) -> None:
     bus = MemoryBus()
     truths: list[GroundTruth] = []
     handler = Stamped()
     logger = logging.getLogger("humanfollow.sim")
     logger.addHandler(handler)
-    done, sim_running = threading.Event(), threading.Event()
+    done, sim_running, motion_done = threading.Event(), threading.Event(), threading.Event()
     ended: list[float] = []
-    motion = threading.Thread(target=lambda: ended.extend(_drive_then_fail(bus, 0.8, drop_token, sim_running, done)))
+    motion = threading.Thread(target=lambda: ended.extend(
+        _drive_then_fail(bus, 0.8, drop_token, sim_running, motion_done, done)))
 
-    def on_truth(truth: GroundTruth) -> None:
+    blocked: list[float] = []
+
+    def on_truth(truth: GroundTruth) -> None:   # runs inside the simulator's put (in-memory bus)
         truths.append(truth)
         sim_running.set()
+        if block and motion_done.is_set() and not blocked:
+            blocked.append(time.monotonic())
+            time.sleep(1.0)                      # a put that blocks, as to a stopped router
 
     try:
         with bus.subscribe(bus.keys.ground_truth, on_truth):
             motion.start()
-            settings = SimServiceSettings(scenario="turn_and_fast", pacing="realtime", duration_s=1.6, sim=LOW_RES)
+            settings = SimServiceSettings(scenario="turn_and_fast", pacing="realtime", duration_s=2.4, sim=LOW_RES)
             run(bus, settings, threading.Event())
     finally:
         done.set()
@@ -78,6 +86,7 @@ def test_the_base_stops_by_itself(drop_token: bool, message: str, within_s: floa
     trips = [(t, text) for t, text in handler.records if text.startswith("deadman:")]
     assert len(trips) == 1 and message in trips[0][1], trips
     assert 0.0 <= trips[0][0] - ended[0] <= within_s, f"tripped {trips[0][0] - ended[0]:.3f} s after motion failed"
+    assert not block or blocked, "the loop never blocked"
     xs = [t.robot.x for t in truths if t.robot is not None]
     assert xs[-1] > 0.1                                  # it did drive while commanded
     assert xs[-1] == pytest.approx(xs[-4], abs=1e-9)     # and stands still at the end
