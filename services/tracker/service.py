@@ -78,6 +78,8 @@ class TrackerService:
         self._pending: _PendingInit | None = None
         self._history: collections.OrderedDict[int, np.ndarray] = collections.OrderedDict()
         self._image_size: tuple[int, int] | None = None
+        self._tracking_size: tuple[int, int] | None = None  # image size of the target's initialisation
+        self.foreign_frames = 0
         self._seq = 0
         self._ack_seq = 0
         self.idle_frames = 0
@@ -191,7 +193,27 @@ class TrackerService:
         elif last is not None and seq <= last:
             log.info("frame seq went back from %d to %d: the source restarted", last, seq)
 
+    def _foreign(self, frame: RGBDFrame) -> bool:
+        """While tracking, a frame of another size than the initialisation's is rejected (a burst
+        of bad frames must not move the target out of the real image): after it the tracker
+        goes on with the stream. An init restarts tracking on whatever size it comes with."""
+        size = frame.rgb.shape[:2]
+        if self._tracking_size is None or size == self._tracking_size or not self.following.active:
+            return False
+        with self._lock:
+            if self._pending is not None:
+                return False
+        self.rt.counters.rejected += 1
+        self.foreign_frames += 1
+        if self.foreign_frames == 1 or self.foreign_frames % 100 == 0:
+            log.warning("frame %d is %dx%d, the target was initialised on %dx%d: rejected (%d so far)",
+                        frame.seq, size[1], size[0], self._tracking_size[1], self._tracking_size[0],
+                        self.foreign_frames)
+        return True
+
     def process(self, frame: RGBDFrame, received_s: float) -> TargetTrack | None:
+        if self._foreign(frame):
+            return None
         self._image_size = frame.rgb.shape[:2]
         self._remember(frame)
         due = self._take_init(frame)
@@ -208,6 +230,7 @@ class TrackerService:
                 self.rt.counters.rejected += 1
                 log.error("init from %s on box %s failed: %s", init.source, init.box, error)
             else:
+                self._tracking_size = image.shape[:2]
                 self.rt.set_state("running", f"tracking (track {started.track_id}, from {init.source})")
                 if on_this_frame:
                     verdict = started

@@ -216,3 +216,20 @@ def test_command_line() -> None:
                 ["--init-box", "1,2,3,4", "--init-from-groundtruth"]):
         with pytest.raises(SystemExit):
             build_parser().parse_args(bad)
+
+
+def test_a_burst_of_frames_of_another_size_is_rejected_and_tracking_goes_on() -> None:
+    """Two seconds of 64x48 frames in the stream: counted as rejected, not tracked (they would
+    move the target out of the real image), and the next real frame is tracked as before."""
+    with harness([10.0], AdapterSettings(init_box=(40.0, 30.0, 20.0, 40.0))) as h:
+        for seq in range(3):
+            h.send(seq)
+        tiny = CameraIntrinsics(fx=40.0, fy=40.0, cx=32.0, cy=24.0, width=64, height=48)
+        for seq in range(3, 63):
+            h.frames.put(RGBDFrame(stamp_ns=seq * 100_000_000, seq=seq, intrinsics=tiny,
+                                   rgb=np.zeros((48, 64, 3), np.uint8)))
+            assert h.service.poll(timeout=0.0) is None
+        assert h.rt.counters.rejected == 60
+        track = h.send(63)
+        assert track is not None and track.frame_seq == 63 and track.track_id == 0
+        assert track.box == h.tracks[2].box        # the fake tracker's box, untouched by the burst
