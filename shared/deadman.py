@@ -65,7 +65,7 @@ class Deadman:
             if self._motion_alive is False or (self._engaged and arrived_s <= self._engaged_at_s):
                 self.refused += 1
                 return False
-            self._last_command_s = now_s
+            self._last_command_s = arrived_s  # the silence counts from when it reached us
             self._engaged = False
             return True
 
