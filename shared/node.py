@@ -126,7 +126,10 @@ class DeclaredBus:
         self._bus = bus
         self._node = node
         self._subs, self._pubs, self._queries = node.declared_keys(bus.keys)
-        self._delivery = {getattr(bus.keys, i.topic).key: i.delivery for i in node.inputs if i.topic != ANY_KEY}
+        self._delivery: dict[str, set[str]] = {}
+        for i in node.inputs:
+            if i.topic != ANY_KEY:
+                self._delivery.setdefault(getattr(bus.keys, i.topic).key, set()).add(i.delivery)
         self._any_in = ANY_KEY in node.input_topics()
         self._any_out = ANY_KEY in node.outputs
 
@@ -140,9 +143,9 @@ class DeclaredBus:
         if not self._any_in and topic.key not in self._subs and not topic.key.endswith("/health"):
             self._fail("subscribes to", topic.key)
         declared = self._delivery.get(topic.key)
-        if declared is not None and declared != delivery:
+        if declared is not None and delivery not in declared:
             raise UndeclaredKey(f"node {self._node.name} reads {topic.key!r} as {delivery}, "
-                                f"but its declaration says {declared}")
+                                f"but its declaration says {' or '.join(sorted(declared))}")
 
     def publisher(self, topic: Topic[Any], **kwargs: Any) -> Any:
         own_health = topic.key.endswith("/health") and topic.schema.__name__ == "Health"

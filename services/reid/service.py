@@ -13,11 +13,18 @@ Plausibility (``shared.plausibility``, counted per kind in ``Health``): frames p
 least ``boxes.min_size_px``: an implausible one is not sent (or the request is refused). Tracks
 older than ``track_stale_s`` by their capture stamp (``shared.freshness``) are refused, so a
 tracker that publishes old frames' tracks counts as silent.
+
+Recovery: re-id watches the tracker's liveliness token. When a tracker process comes back after
+its token went (a crash, a restart by the launcher's watchdog), the new tracker has no target:
+re-id searches for the enrolled face at once and sends it the initial target. While the
+tracker's ``Health`` announces a long step (its initialisation, ``allowance_s``), re-id sends it
+nothing more: it would only start over.
 """
 
 from __future__ import annotations
 
 import logging
+import threading
 import time
 from collections.abc import Callable
 from contextlib import ExitStack
@@ -31,7 +38,7 @@ from shared.frame_gate import FrameGate, FrameLimits
 from shared.freshness import CaptureClock, FreshnessSettings
 from shared.plausibility import BoxLimits, Implausible, Rejections, TrackLimits, check_box, check_track
 from shared.runtime import ServiceRuntime
-from shared.schemas import Ack, Box, EnrolRequest, FaceGallery, Reacquired, TargetInit, TargetTrack
+from shared.schemas import Ack, Box, EnrolRequest, FaceGallery, Health, Reacquired, TargetInit, TargetTrack
 
 log = logging.getLogger("humanfollow.reid")
 
@@ -59,6 +66,9 @@ class ReidService:
         self._image_size: tuple[int, int] | None = None
         self._seq = 0
         self._last_gallery_publish_s = -float("inf")
+        self._tracker_gone = False
+        self._tracker_restarted = threading.Event()
+        self._tracker_busy = False
         self._stack = ExitStack()
 
     def __enter__(self) -> ReidService:
@@ -70,7 +80,24 @@ class ReidService:
         self._reacquired = enter(bus.publisher(keys.reacquired))
         self._gallery = enter(bus.publisher(keys.gallery))
         enter(bus.serve(keys.enrol, self.request_enrol))
+        enter(bus.watch_alive(self._on_alive))
+        enter(bus.subscribe(keys.health("tracker"), self._on_tracker_health))
         return self
+
+    def _on_tracker_health(self, health: Health) -> None:
+        """(bus thread) An announced long step of the tracker is its initialisation."""
+        self._tracker_busy = health.allowance_s > 0
+
+    def _on_alive(self, service: str, alive: bool) -> None:
+        """Liveliness of the services (bus thread): note a tracker that comes back."""
+        if service != "tracker":
+            return
+        if not alive:
+            self._tracker_gone = True
+            log.warning("the tracker's liveliness token went")
+        elif self._tracker_gone:
+            self._tracker_gone = False
+            self._tracker_restarted.set()
 
     def __exit__(self, *exc: object) -> None:
         self._stack.close()
@@ -99,6 +126,12 @@ class ReidService:
     def poll(self, timeout: float = 0.1) -> StepResult | None:
         """One turn: read tracks, process the newest frame if any, publish what it produced."""
         now = self._clock()
+        if self._tracker_restarted.is_set():
+            self._tracker_restarted.clear()
+            self._tracks.drain()  # the old tracker's last words
+            self.core.on_tracker_restarted()
+        if self._tracker_busy:
+            self.core.on_tracker_busy(now)
         tracks = [track for track in self._tracks.drain() if self._plausible(track, now)]
         if tracks:
             self.core.on_track(tracks[-1], now)

@@ -6,6 +6,9 @@ on ``keys.ground_truth``, ``RobotPose`` on ``keys.odometry`` (odom frame, drifti
 (closed loop; ignored with ``open_loop``), each through the command guard
 (``shared.command_guard``): one command source, speeds within ``command_guard.limits``;
 refused commands give the base zero and are counted in ``Health``.
+The base holds a deadman (``shared.deadman``): it
+stops by itself when motion's commands stop for ``deadman.timeout_s`` or motion's liveliness
+token goes, whatever failed on the way.
 
 Pacing: ``realtime`` sleeps so sim time follows the wall clock; ``fast`` runs as fast as it can;
 ``lockstep`` runs as fast as the tracker: after publishing frame k it waits (up to
@@ -19,7 +22,8 @@ from __future__ import annotations
 import logging
 import threading
 import time
-from contextlib import nullcontext
+from collections.abc import Iterator
+from contextlib import contextmanager, nullcontext
 from pathlib import Path
 from typing import Literal
 
@@ -30,6 +34,7 @@ from services.sim.simulation import SimSettings, SimStep, Simulation
 from services.sim.viewer import ContactSheet, Video
 from shared.bus import ZenohBus
 from shared.command_guard import GuardedBase, GuardSettings
+from shared.deadman import Deadman, DeadmanSettings
 from shared.delivery import Queue
 from shared.membus import MemoryBus
 from shared.plausibility import Rejections
@@ -64,6 +69,7 @@ class SimServiceSettings(BaseModel):
                              json_schema_extra={"cli": "flatten"})
     command_guard: GuardSettings = Field(default_factory=GuardSettings,
                                          description="one command source, limits of the simulated base")
+    deadman: DeadmanSettings = Field(default=DeadmanSettings(), description="the base's deadman")
 
 
 class Watchers:
@@ -110,10 +116,11 @@ def run(bus: ZenohBus | MemoryBus, settings: SimServiceSettings, stopping: threa
     total = sim.frame_count if settings.duration_s is None else int(round(settings.duration_s * settings.sim.fps))
     watchers = Watchers(settings)
     guard = GuardedBase(settings.command_guard, Rejections(counters, log))
+    deadman = Deadman(settings.deadman)
     published = 0
-    with bus.publisher(keys.frames) as frames, bus.publisher(keys.ground_truth) as truths, \
-            bus.publisher(keys.odometry) as odometry, bus.publisher(keys.slam_pose) as slam, \
-            bus.queue(keys.cmd_vel, maxsize=64) as commands, \
+    with base_deadman(bus, sim, deadman) as arrivals, bus.publisher(keys.frames) as frames, \
+            bus.publisher(keys.ground_truth) as truths, bus.publisher(keys.odometry) as odometry, \
+            bus.publisher(keys.slam_pose) as slam, bus.queue(keys.cmd_vel, maxsize=64) as commands, \
             (bus.queue(keys.tracks, maxsize=64) if settings.pacing == "lockstep" else nullcontext()) as tracks:
         # only lockstep reads the tracker's results: an unread queue would overflow every frame
         start = time.monotonic()
@@ -123,6 +130,7 @@ def run(bus: ZenohBus | MemoryBus, settings: SimServiceSettings, stopping: threa
                 received = commands.drain()
                 if not settings.open_loop:
                     used = apply_commands(sim, received, guard)
+                    hold_base_on_silence(sim, deadman, used, arrivals)
                     if counters is not None:
                         counters.frames_in += used
                 step = sim.step()
@@ -141,7 +149,7 @@ def run(bus: ZenohBus | MemoryBus, settings: SimServiceSettings, stopping: threa
                 elif settings.pacing == "lockstep":
                     timeout = settings.lockstep_timeout_s if tracking else settings.lockstep_startup_wait_s
                     tracking = _wait_for_track(tracks, step.index, timeout, stopping) or tracking
-                    _wait_for_command(commands, sim, settings, counters, guard)
+                    _wait_for_command(commands, sim, settings, counters, guard, deadman, arrivals)
         finally:
             watchers.close()
     log.info("published %d frames of %s (seed %d)", published, settings.scenario, settings.seed)
@@ -164,12 +172,72 @@ def _wait_for_track(tracks: Queue[TargetTrack], frame_seq: int, timeout_s: float
 
 
 def _wait_for_command(commands: Queue[VelocityCommand], sim: Simulation, settings: SimServiceSettings,
-                      counters: Counters | None, guard: GuardedBase) -> None:
+                      counters: Counters | None, guard: GuardedBase, deadman: Deadman, arrivals: Arrivals) -> None:
     """Lockstep: give the controller a moment to answer the new track."""
     if settings.open_loop or settings.lockstep_command_wait_s <= 0:
         return
     command = commands.get(timeout=settings.lockstep_command_wait_s)
-    if command is not None:
-        used = apply_commands(sim, [command], guard)
-        if counters is not None:
-            counters.frames_in += used
+    used = 0 if command is None else apply_commands(sim, [command], guard)
+    hold_base_on_silence(sim, deadman, used, arrivals)
+    if counters is not None:
+        counters.frames_in += used
+
+
+# --- the base's deadman (shared.deadman) -----------------------------------------------------------
+DEADMAN_CHECK_S = 0.02
+"""How often the deadman's own thread looks at the silence (the loop may be blocked meanwhile)."""
+
+
+class Arrivals:
+    """When the newest command reached this process (stamped on the bus's thread, so commands
+    that queued while the loop was blocked are known to be old)."""
+
+    def __init__(self) -> None:
+        self.newest_s = -float("inf")
+
+    def on_command(self, _command: VelocityCommand) -> None:
+        self.newest_s = time.monotonic()
+
+
+@contextmanager
+def base_deadman(bus: ZenohBus | MemoryBus, sim: Simulation, deadman: Deadman) -> Iterator[Arrivals]:
+    """Motion's liveliness token feeds the deadman, and a thread of its own stops the base the
+    moment it trips, even while the simulation loop is blocked (a put to a stalled router)."""
+    done = threading.Event()
+    arrivals = Arrivals()
+
+    def on_alive(service: str, alive: bool) -> None:
+        if service == "motion":
+            deadman.on_liveliness(alive, time.monotonic())
+
+    def watch() -> None:
+        while not done.wait(DEADMAN_CHECK_S):
+            _stop_on_trip(sim, deadman, time.monotonic())
+
+    thread = threading.Thread(target=watch, name="sim-deadman", daemon=True)
+    with bus.watch_alive(on_alive), bus.subscribe(bus.keys.cmd_vel, arrivals.on_command):
+        thread.start()
+        try:
+            yield arrivals
+        finally:
+            done.set()
+            thread.join(1.0)
+
+
+def _stop_on_trip(sim: Simulation, deadman: Deadman, now: float) -> bool:
+    """Zero the base if the deadman has just tripped; True then."""
+    reason = deadman.check(now)
+    if reason is None:
+        return False
+    sim.command(0.0, 0.0)
+    log.warning("deadman: %s: base stopped", reason)
+    return True
+
+
+def hold_base_on_silence(sim: Simulation, deadman: Deadman, commands_used: int, arrivals: Arrivals) -> None:
+    """After the commands of this turn: zero the base while the deadman is engaged."""
+    now = time.monotonic()
+    if commands_used:
+        deadman.on_command(now, min(now, arrivals.newest_s))
+    if not _stop_on_trip(sim, deadman, now) and deadman.engaged:
+        sim.command(0.0, 0.0)

@@ -86,7 +86,7 @@ def health_kinds(health: Health) -> dict[str, int]:
 def test_every_key_under_bad_input_while_following(free_port: int, tmp_path: Path) -> None:
     with running_graph(free_port, tmp_path) as (graph, watch):
         pids = {name: graph.pid_of(name) for name in SERVICES}
-        with graph.sim("long_disappearance", "--duration", "30") as sim:
+        with graph.sim("long_disappearance", "--duration-s", "30") as sim:
             assert watch.wait_for_command(follows, timeout=90.0, after=0.0) is not None, \
                 f"the robot never followed:\n{graph.output()[-3000:]}"
             intruder = ZenohBus(BusSettings(mode="client", connect=(graph.endpoint,), robot_id=graph.robot_id))
