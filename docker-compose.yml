@@ -45,9 +45,11 @@ services:
     image: eclipse/zenoh:1.10.2    # same Zenoh version as the eclipse-zenoh Python package
     command: ["-c", "/etc/humanfollow/router.json5"]
     volumes:
-      - ./deploy/zenoh/router.json5:/etc/humanfollow/router.json5:ro
+      - ./deploy/zenoh/router-compose.json5:/etc/humanfollow/router.json5:ro
     ports:
-      - "7447:7447/tcp"           # processes on the host can join: --mode client --connect tcp/127.0.0.1:7447
+      # host processes can join (--connect tcp/127.0.0.1:7447); other machines cannot:
+      # loopback only (docs/security.md)
+      - "127.0.0.1:7447:7447/tcp"
     environment:
       RUST_LOG: ${HF_ROUTER_LOG:-info}
     restart: unless-stopped

@@ -5,9 +5,13 @@ its part: services run as Zenoh *clients* and connect to it (``--mode client --c
 tcp/127.0.0.1:7447``). In Docker the ``eclipse/zenoh`` image does the same job with the same
 ``deploy/zenoh/router.json5``.
 
-    python -m deploy.router                                  # tcp/0.0.0.0:7447
+    python -m deploy.router                                  # tcp/127.0.0.1:7447 (this machine only)
     python -m deploy.router --listen tcp/127.0.0.1:7450      # another port
-    python -m deploy.router --config deploy/zenoh/router-secure.json5
+    python -m deploy.router --config DIR/router/router.json5 --listen tls/0.0.0.0:7447
+                        # other machines: the bundle of `python -m deploy.secure init --out DIR`
+
+A listener beyond loopback must be TLS, with user/password authentication and an access control
+list (``shared.endpoints.exposure_problems``): the router refuses to start otherwise (exit 2).
 
 It runs until SIGTERM or SIGINT, then closes its session (an open Zenoh session at interpreter
 exit can hang the process) and exits 0. Exit code 2 means a bad configuration, 1 that the
@@ -30,12 +34,13 @@ from typing import Literal
 import zenoh
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
+from shared.endpoints import EXPOSURE_HINT, LOOPBACK_LISTEN, exposure_problems
 from shared.settings import LOG_LEVEL_ENV
 
 LOG = logging.getLogger("router")
 
 DEFAULT_CONFIG = Path(__file__).with_name("zenoh") / "router.json5"
-"""The router configuration shipped with the package (listen tcp/0.0.0.0:7447, no multicast)."""
+"""The router configuration shipped with the package (listen tcp/127.0.0.1:7447, no multicast)."""
 
 LOG_FORMAT = "%(asctime)s %(levelname)s %(name)s: %(message)s"
 
@@ -60,7 +65,8 @@ class RouterConfigError(ValueError):
 
 
 def build_config(settings: RouterSettings) -> zenoh.Config:
-    """Load the json5 file, force router mode and apply the ``--listen`` override."""
+    """Load the json5 file, force router mode and apply the ``--listen`` override; refuse a
+    listener beyond loopback without TLS, passwords and ACL, and default to loopback."""
     if not settings.config_file.is_file():
         raise RouterConfigError(f"router config {settings.config_file} does not exist")
     try:
@@ -68,8 +74,16 @@ def build_config(settings: RouterSettings) -> zenoh.Config:
         config.insert_json5("mode", json.dumps("router"))
         if settings.listen:
             config.insert_json5("listen/endpoints", json.dumps(list(settings.listen)))
+        elif config.get_json("listen/endpoints") == zenoh.Config().get_json("listen/endpoints"):
+            config.insert_json5("listen/endpoints", json.dumps([LOOPBACK_LISTEN["router"]]))
     except zenoh.ZError as error:
         raise RouterConfigError(f"router config {settings.config_file}: {error}") from error
+    problems = exposure_problems(
+        listen_endpoints(config),
+        authenticated=json.loads(config.get_json("transport/auth/usrpwd/dictionary_file")) is not None,
+        acl_enabled=json.loads(config.get_json("access_control/enabled")) is True)
+    if problems:
+        raise RouterConfigError(f"refusing to listen beyond loopback: {'; '.join(problems)}; {EXPOSURE_HINT}")
     return config
 
 
@@ -126,7 +140,7 @@ def parse_settings(argv: Sequence[str] | None, env: Mapping[str, str] | None = N
     parser.add_argument("--config", type=Path, default=DEFAULT_CONFIG,
                         help=f"Zenoh json5 config file (default: {DEFAULT_CONFIG})")
     parser.add_argument("--listen", nargs="+", default=[], metavar="ENDPOINT",
-                        help="listen on these endpoints instead of the file's, e.g. tcp/0.0.0.0:7447")
+                        help="listen on these endpoints instead of the file's, e.g. tcp/127.0.0.1:7450")
     parser.add_argument("--log-level", choices=["DEBUG", "INFO", "WARNING", "ERROR"], type=str.upper,
                         help=f"logging level [{LOG_LEVEL_ENV}] (default INFO)")
     args = parser.parse_args(argv)

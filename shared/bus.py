@@ -24,6 +24,7 @@ import zenoh
 from shared.arrays import carries_arrays
 from shared.codec import DecodeError, decode, encode
 from shared.delivery import Closer, RejectLog, Subscriptions, guarded
+from shared.endpoints import EXPOSURE_HINT, LOOPBACK_LISTEN, exposure_problems
 from shared.keys import Keys, Service, Topic
 from shared.schemas import Message
 from shared.settings import BusSettings
@@ -40,15 +41,52 @@ class BusError(RuntimeError):
     """A request got no valid reply, or the session could not be opened."""
 
 
+class ExposedError(BusError):
+    """The session would listen beyond loopback without TLS, passwords and access control."""
+
+
+def _get(config: zenoh.Config, path: str) -> object:
+    return json.loads(config.get_json(path))
+
+
+def _endpoints(config: zenoh.Config, path: str, mode: str) -> list[str]:
+    """Endpoints of ``path``, in either of Zenoh's forms: a list, or one list per mode."""
+    endpoints = _get(config, path)
+    if isinstance(endpoints, dict):
+        endpoints = endpoints.get(mode) or []
+    return [str(endpoint) for endpoint in endpoints or []]
+
+
 def zenoh_config(settings: BusSettings) -> zenoh.Config:
-    """The session configuration: the json5 file (if any) first, then the explicit settings."""
+    """The session configuration: the json5 file (if any) first, then the explicit settings.
+
+    Safe by default: the mode is the settings', else the file's, else client when connecting
+    (``BusSettings.session_mode``); a client's listen endpoints are cleared (a client never
+    listens); a peer or router told nowhere to listen (by flags or file) listens on loopback
+    only, not on Zenoh's default of every interface; and a listener beyond loopback without
+    TLS, passwords and an ACL raises ``ExposedError``.
+    """
     config = zenoh.Config.from_file(str(settings.zenoh_config)) if settings.zenoh_config else zenoh.Config()
-    config.insert_json5("mode", json.dumps(settings.mode))
+    default = zenoh.Config()
+    file_mode = _get(config, "mode")
+    connects = bool(settings.connect) or bool(_endpoints(config, "connect/endpoints", "client"))
+    mode = settings.session_mode(file_mode if isinstance(file_mode, str) else None, connects)
+    config.insert_json5("mode", json.dumps(mode))
     config.insert_json5("scouting/multicast/enabled", json.dumps(settings.multicast_scouting))
-    if settings.listen:
+    if mode == "client":
+        config.insert_json5("listen/endpoints", "[]")
+    elif settings.listen:
         config.insert_json5("listen/endpoints", json.dumps(list(settings.listen)))
+    elif config.get_json("listen/endpoints") == default.get_json("listen/endpoints"):
+        config.insert_json5("listen/endpoints", json.dumps([LOOPBACK_LISTEN[mode]]))
     if settings.connect:
         config.insert_json5("connect/endpoints", json.dumps(list(settings.connect)))
+    problems = exposure_problems(
+        _endpoints(config, "listen/endpoints", mode),
+        authenticated=_get(config, "transport/auth/usrpwd/dictionary_file") is not None,
+        acl_enabled=_get(config, "access_control/enabled") is True)
+    if problems:
+        raise ExposedError(f"refusing to listen beyond loopback: {'; '.join(problems)}; {EXPOSURE_HINT}")
     return config
 
 
@@ -118,11 +156,12 @@ class ZenohBus(Subscriptions):
         self.keys = Keys(settings.robot_id)
         self.rejects = RejectLog()
         config = zenoh_config(settings)
+        self.mode = json.loads(config.get_json("mode"))
         self.shm = ShmPayloads(shm_pool_bytes > 0 and shm_enabled(config), shm_pool_bytes)
         try:
             self._session = zenoh.open(config)
         except zenoh.ZError as exc:
-            raise BusError(f"cannot open Zenoh session ({settings.mode}, listen={settings.listen}, "
+            raise BusError(f"cannot open Zenoh session ({self.mode}, listen={settings.listen}, "
                            f"connect={settings.connect}): {exc}") from exc
         self._closed = threading.Event()
         self.last_put = float("-inf")

@@ -14,7 +14,7 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import Literal
 
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 from shared.codec import DEFAULT_MAX_BYTES
 
@@ -25,14 +25,32 @@ class BusSettings(BaseModel):
     model_config = ConfigDict(frozen=True, extra="forbid")
 
     robot_id: str = Field(default="robot1", description="namespace of every key: humanfollow/<robot_id>/...")
-    mode: Literal["peer", "client", "router"] = Field(default="peer", description="Zenoh session mode")
-    listen: tuple[str, ...] = Field(default=(), description="endpoints to listen on, e.g. tcp/127.0.0.1:7447")
+    mode: Literal["peer", "client", "router"] | None = Field(
+        default=None, description="Zenoh session mode; unset: the config file's mode, else client when "
+                                  "connecting without --listen, else peer (see session_mode)")
+    listen: tuple[str, ...] = Field(
+        default=(), description="endpoints to listen on; unset: a peer or router listens on loopback only")
     connect: tuple[str, ...] = Field(default=(), description="endpoints to connect to (router or peers)")
     multicast_scouting: bool = Field(default=False, description="discover peers by UDP multicast")
     zenoh_config: Path | None = Field(
         default=None, description="Zenoh json5 file applied first (TLS, auth, ACL); flags override it")
     max_message_bytes: int = Field(default=DEFAULT_MAX_BYTES, gt=0, description="larger payloads are rejected")
     log_level: str = Field(default="INFO", description="Python logging level")
+
+    @model_validator(mode="after")
+    def _clients_do_not_listen(self) -> BusSettings:
+        if self.mode == "client" and self.listen:
+            raise ValueError("a client never listens: drop --listen, or run as --mode peer")
+        return self
+
+    def session_mode(self, file_mode: str | None, connects: bool) -> str:
+        """The mode the session opens in: the explicit setting, else the config file's, else
+        ``client`` when it connects somewhere (so it opens no listener), else ``peer``."""
+        if self.mode is not None:
+            return self.mode
+        if file_mode is not None:
+            return file_mode
+        return "client" if connects and not self.listen else "peer"
 
 
 LOG_LEVEL_ENV = "HF_LOG_LEVEL"
@@ -53,7 +71,8 @@ def add_bus_arguments(parser: argparse.ArgumentParser) -> None:
     """Add the bus flags (``--robot-id``, ``--mode``, ``--listen``, ``--connect`` …) to a parser."""
     group = parser.add_argument_group("bus", "Zenoh network (each flag also reads the HF_* env variable)")
     group.add_argument("--robot-id", help=f"robot namespace [{_ENV['robot_id']}]")
-    group.add_argument("--mode", choices=("peer", "client", "router"), help=f"[{_ENV['mode']}]")
+    group.add_argument("--mode", choices=("peer", "client", "router"),
+                       help=f"[{_ENV['mode']}] (default: client with --connect, else peer)")
     group.add_argument("--listen", nargs="*", metavar="ENDPOINT", help=f"[{_ENV['listen']}, comma separated]")
     group.add_argument("--connect", nargs="*", metavar="ENDPOINT", help=f"[{_ENV['connect']}, comma separated]")
     group.add_argument("--zenoh-config", type=Path, metavar="FILE", help=f"json5 config [{_ENV['zenoh_config']}]")
