@@ -3,15 +3,19 @@
     humanfollow up sim                       # router + the sim profile of deploy/profiles.yaml
     humanfollow up replay --param recording=runs/walk.mcap
     humanfollow up robot --set tracker.log-level=DEBUG --skip monitor
-    humanfollow up sim --transport tls --router-config deploy/zenoh/router-secure.json5
-                       --service-config deploy/zenoh/service-secure.json5   # (one line) TLS + ACL
+    humanfollow up sim --secure DIR          # TLS, one credential per service, the ACL: the
+                                             # bundle of `python -m deploy.secure init --out DIR`
+    humanfollow up robot --secure DIR --bind 0.0.0.0   # other machines may join (only with --secure)
     humanfollow profiles                     # what each profile runs
     humanfollow show sim                     # the exact commands and environment of a profile
 
 ``up`` starts the Zenoh router (``python -m deploy.router``), waits until its port accepts
 connections, then starts the profile's services as ``python -m services.<name> <args>`` with
 ``HF_ZENOH_MODE=client``, ``HF_ZENOH_CONNECT=tcp/127.0.0.1:<port>`` and ``HF_ROBOT_ID`` in
-their environment. Logs are interleaved with a ``[service]`` prefix; a crashed service is
+their environment. With ``--secure DIR`` the router runs ``DIR/router/router.json5`` on a TLS
+endpoint and each service gets its own role's ``DIR/<service>/<service>.json5`` as
+``HF_ZENOH_CONFIG`` (its certificate and password, nobody else's); ``--bind`` beyond loopback
+is refused without it. Logs are interleaved with a ``[service]`` prefix; a crashed service is
 restarted with back-off; Ctrl-C or SIGTERM stops everything (SIGTERM, then SIGKILL after
 ``--grace``). Exit code: 0 after a requested stop or a clean end (a service with
 ``ends_launch``), 1 when a service keeps failing or the router does not come up, 2 for a bad
@@ -34,7 +38,7 @@ from pathlib import Path
 from types import FrameType
 from typing import Literal
 
-from pydantic import BaseModel, ConfigDict, Field, ValidationError
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
 from deploy.profiles import (
     DEFAULT_PROFILES,
@@ -49,10 +53,15 @@ from deploy.profiles import (
 )
 from deploy.readiness import wait_until_alive
 from deploy.router import DEFAULT_CONFIG as DEFAULT_ROUTER_CONFIG
+from deploy.secure.bundle import router_config_path, service_config_path
+from deploy.secure.roles import CLIENT_ROLES
 from deploy.supervisor import Output, OutputHandler, Supervisor, wait_for_port
 from shared.settings import BusSettings
 
 LOG = logging.getLogger("launcher")
+
+READINESS_ROLE = "monitor"
+"""In a secure deployment the launcher asks who is alive with the monitor's credential."""
 
 
 class LaunchSettings(BaseModel):
@@ -78,9 +87,40 @@ class LaunchSettings(BaseModel):
     sets: tuple[str, ...] = Field((), description="SERVICE.FLAG=VALUE argument overrides")
     extras: tuple[str, ...] = Field((), description='SERVICE="ARGS" appended arguments')
     skip: tuple[str, ...] = Field((), description="services of the profile not to start")
+    secure: Path | None = Field(
+        None, description="bundle of `python -m deploy.secure init`: TLS, per-service credentials, ACL")
+
+    @model_validator(mode="after")
+    def _secure_across_machines(self) -> LaunchSettings:
+        if self.bind not in LOOPBACK_BINDS and self.secure is None:
+            raise ValueError(f"--bind {self.bind} lets other machines in: that needs --secure DIR "
+                             f"(TLS and per-service credentials; python -m deploy.secure init --out DIR)")
+        if self.secure is not None and not router_config_path(self.secure).is_file():
+            raise ValueError(f"--secure {self.secure}: no {router_config_path(self.secure)} "
+                             "(make the bundle with python -m deploy.secure init --out DIR)")
+        return self
+
+    @property
+    def protocol(self) -> str:
+        return "tls" if self.secure is not None else self.transport
+
+    @property
+    def router_file(self) -> Path:
+        return router_config_path(self.secure) if self.secure is not None else self.router_config
+
+    def service_file(self, service: str) -> Path | None:
+        """The Zenoh config a service runs with: its own role's in a secure bundle."""
+        if self.secure is None:
+            return self.service_config
+        path = service_config_path(self.secure, service)
+        if not path.is_file():
+            raise ProfileError(f"--secure {self.secure}: no credential for service {service!r} "
+                               f"({path}); roles: {', '.join(CLIENT_ROLES)}")
+        return path
 
 
 WILDCARD_OR_LOOPBACK = ("0.0.0.0", "::", "127.0.0.1", "localhost")
+LOOPBACK_BINDS = ("127.0.0.1", "::1", "localhost")
 
 
 def router_host(settings: LaunchSettings) -> str:
@@ -88,7 +128,7 @@ def router_host(settings: LaunchSettings) -> str:
     if settings.bind not in WILDCARD_OR_LOOPBACK:
         return settings.bind
     # A TLS certificate names a host, not an address: connect to localhost then.
-    return "localhost" if settings.transport == "tls" else "127.0.0.1"
+    return "localhost" if settings.protocol == "tls" else "127.0.0.1"
 
 
 def port_is_free(host: str, port: int) -> bool:
@@ -102,21 +142,32 @@ def port_is_free(host: str, port: int) -> bool:
     return True
 
 
-def bus_environment(settings: LaunchSettings) -> dict[str, str]:
+def router_endpoint(settings: LaunchSettings) -> str:
+    return f"{settings.protocol}/{router_host(settings)}:{settings.port}"
+
+
+def bus_environment(settings: LaunchSettings, service: str | None = None) -> dict[str, str]:
     """The HF_* variables through which a service finds the router (see shared.settings)."""
-    endpoint = f"{settings.transport}/{router_host(settings)}:{settings.port}"
-    env = {"HF_ZENOH_MODE": "client", "HF_ZENOH_CONNECT": endpoint,
+    env = {"HF_ZENOH_MODE": "client", "HF_ZENOH_CONNECT": router_endpoint(settings),
            "HF_ROBOT_ID": settings.robot_id}
-    if settings.service_config is not None:
-        env["HF_ZENOH_CONFIG"] = str(settings.service_config.resolve())
+    config = settings.service_file(service) if service is not None else settings.service_config
+    if config is not None:
+        env["HF_ZENOH_CONFIG"] = str(config.resolve())
     return env
 
 
 def router_process(settings: LaunchSettings) -> ProcessSpec:
     return ProcessSpec(
         name="router", restart="on-failure",
-        argv=(sys.executable, "-m", "deploy.router", "--config", str(settings.router_config),
-              "--listen", f"{settings.transport}/{settings.bind}:{settings.port}"))
+        argv=(sys.executable, "-m", "deploy.router", "--config", str(settings.router_file),
+              "--listen", f"{settings.protocol}/{settings.bind}:{settings.port}"))
+
+
+def readiness_bus(settings: LaunchSettings) -> BusSettings:
+    """The launcher's own short session (who is alive): the monitor's credential when secure."""
+    config = settings.service_file(READINESS_ROLE) if settings.secure is not None else settings.service_config
+    return BusSettings(mode="client", robot_id=settings.robot_id, connect=(router_endpoint(settings),),
+                       zenoh_config=config)
 
 
 def plan(settings: LaunchSettings, profiles: ProfileFile) -> list[ProcessSpec]:
@@ -125,6 +176,9 @@ def plan(settings: LaunchSettings, profiles: ProfileFile) -> list[ProcessSpec]:
                         extras=settings.extras, skip=settings.skip)
     services = resolve(profile, python=sys.executable, params=settings.params,
                        bus_env=bus_environment(settings))
+    if settings.secure is not None:  # each service with its own credential, nobody else's
+        services = [spec.model_copy(update={"env": {**spec.env, **bus_environment(settings, spec.name)}})
+                    if spec.env.get("HF_ZENOH_CONNECT") else spec for spec in services]
     return [router_process(settings), *services]
 
 
@@ -151,10 +205,7 @@ def launch(settings: LaunchSettings, processes: Sequence[ProcessSpec], policy: R
             break
         if child.spec.ends_launch:
             others = [c.spec.name for c in services if c is not child and c.process is not None]
-            bus = BusSettings(mode="client", robot_id=settings.robot_id,
-                              connect=(bus_environment(settings)["HF_ZENOH_CONNECT"],),
-                              zenoh_config=settings.service_config)
-            if wait_until_alive(bus, others, settings.ready_timeout_s, stop):
+            if wait_until_alive(readiness_bus(settings), others, settings.ready_timeout_s, stop):
                 LOG.info("%s are up: starting %s", ", ".join(others), child.spec.name)
         if not supervisor.start(child):
             supervisor.stop_all()
@@ -182,7 +233,9 @@ def _add_up_arguments(parser: argparse.ArgumentParser) -> None:
     _add_profiles_file(parser)
     parser.add_argument("--port", type=int, default=7447, help="router TCP port (default 7447)")
     parser.add_argument("--bind", default="127.0.0.1",
-                        help="router listen address (default 127.0.0.1; 0.0.0.0 for other hosts)")
+                        help="router listen address (default 127.0.0.1; 0.0.0.0 for other hosts, with --secure)")
+    parser.add_argument("--secure", type=Path, default=None, metavar="DIR",
+                        help="TLS + per-service credentials + ACL from `python -m deploy.secure init --out DIR`")
     parser.add_argument("--router-config", type=Path, default=DEFAULT_ROUTER_CONFIG, metavar="FILE",
                         help="Zenoh json5 file of the router (TLS, auth, ACL)")
     parser.add_argument("--transport", choices=["tcp", "tls"], default="tcp",
@@ -208,7 +261,7 @@ def settings_from_args(args: argparse.Namespace) -> LaunchSettings:
         router_config=args.router_config, transport=args.transport,
         service_config=args.service_config, robot_id=args.robot_id, grace_s=args.grace,
         params=tuple(args.param), sets=tuple(args.sets), extras=tuple(args.extra),
-        skip=tuple(args.skip))
+        skip=tuple(args.skip), secure=args.secure)
 
 
 def _run_up(args: argparse.Namespace, output: Output) -> int:

@@ -54,7 +54,7 @@ ROLES: tuple[Role, ...] = (
          reads=("cmd_vel", "tracks")),
     Role("replay", "a recording's sensor streams", puts=SENSORS, reads=("tracks",)),
     Role("tracker", "ECO-HC tracker", puts=("tracks",),
-         reads=("frames", "target_init", "reacquired", "ground_truth"), serves=("tracker_init",)),
+         reads=("frames", "target_init", "reacquired"), serves=("tracker_init",)),
     Role("reid", "face re-identification", puts=("target_init", "reacquired", "gallery"),
          reads=("frames", "tracks"), serves=("enrol",), asks=("tracker_init",)),
     Role("motion", "the velocity controller: the only role that commands the base",
