@@ -4,8 +4,10 @@ Zenoh 1.10's ACL is checked by the router on each link: ``ingress`` is what a se
 ``egress`` what the router sends out to it. A session is matched to a role by its user name
 *and* the common name of its client certificate (mutual TLS), both the role's name. Per role:
 
-- publishing a topic: ``put`` in (ingress), and the topic's subscriber declarations out
-  (egress ``declare_subscriber``, so the publisher's matching status works);
+- publishing a topic: ``put`` in (ingress); every subscriber declaration of the robot goes out
+  to it (egress ``declare_subscriber``): Zenoh drops a put on the writer's side when it knows
+  of no matching subscriber, and a wildcard subscription (``*/health``, ``**``) is not
+  included in a rule naming the published keys;
 - reading a topic: declaring the subscriber (ingress) and receiving its puts (egress ``put``).
   The put's own key is checked, so a subscriber on ``humanfollow/<robot>/**`` still gets only
   the topics the role may read;
@@ -39,7 +41,10 @@ def role_rules(keys: Keys, role: Role) -> list[Json]:
     reads = role_keys(keys, role, role.reads)
     rules = [
         _rule(f"{name}/put", "ingress", ["put"], puts),
-        _rule(f"{name}/put-matching", "egress", ["declare_subscriber"], puts),
+        # every subscriber declaration of the robot, wildcards included: a publisher that is not
+        # told of the monitor's */health or the recorder's ** drops its puts (Zenoh filters on
+        # the writer's side), and a rule on the published keys alone does not include them
+        _rule(f"{name}/see-subscribers", "egress", ["declare_subscriber"], [keys.everything]),
         _rule(f"{name}/token", "ingress", ["liveliness_token"], [keys.alive(name)]),
         _rule(f"{name}/watch-alive", "ingress", ["declare_liveliness_subscriber", "liveliness_query"],
               [keys.all_alive]),

@@ -252,3 +252,40 @@ def test_every_role_file_is_private_and_names_only_its_own_credential(deployment
         config = json.loads(text[text.index("{"):])
         assert config["transport"]["auth"]["usrpwd"] == {"user": role, "password": deployment.passwords[role]}
         assert all(deployment.passwords[other] not in text for other in CLIENT_ROLES if other != role)
+
+
+def test_every_allowed_flow_arrives_whole_through_the_acl(deployment: SecureDeployment) -> None:
+    """The other side of least privilege: each role's declared publisher on each topic it may put
+    reaches every role that reads it, the monitor's ``*/health`` and the recorder's ``**``
+    included (a publisher not told of wildcard subscribers would drop its puts)."""
+    from deploy.secure.roles import BY_NAME, key_of, readers_of
+
+    readers = {role: deployment.open(role) for role in CLIENT_ROLES}
+    got: dict[tuple[str, str], int] = {}
+    try:
+        for role, session in readers.items():
+            for name in BY_NAME[role].reads:
+                def count(sample: zenoh.Sample, role: str = role) -> None:
+                    key = (role, str(sample.key_expr))
+                    got[key] = got.get(key, 0) + 1
+                session.declare_subscriber(key_of(KEYS, name), count)
+        time.sleep(0.5)
+        expected: dict[tuple[str, str], int] = {}
+        for role in CLIENT_ROLES:
+            topics = [(name, key_of(KEYS, name)) for name in BY_NAME[role].puts]
+            topics.append(("all_health", KEYS.health(role).key))
+            with deployment.open(role) as session:
+                for name, key in topics:
+                    publisher = session.declare_publisher(key)
+                    for seq in range(5):
+                        publisher.put(command(seq))
+                    publisher.undeclare()
+                    for reader in readers_of(name):
+                        expected[(reader, key)] = expected.get((reader, key), 0) + 5
+        assert wait_until(lambda: all(got.get(key, 0) >= count for key, count in expected.items()), 10)
+    finally:
+        for session in readers.values():
+            session.close()
+    missing = {key: (got.get(key, 0), count) for key, count in expected.items() if got.get(key, 0) < count}
+    assert missing == {}
+    assert set(got) == set(expected), f"delivered beyond the table: {set(got) - set(expected)}"
