@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import os
 import re
-import shutil
 import socket
 import subprocess
 import sys
@@ -14,7 +13,7 @@ from pathlib import Path
 import pytest
 
 from deploy.launcher import main as launcher_main
-from tests.deploy.secure_configs import write_secure_configs
+from deploy.secure.bundle import BundleRequest, make_bundle, router_config_path, service_config_path
 from tests.procs import ROOT, ServiceProcess
 
 pytestmark = pytest.mark.integration
@@ -98,15 +97,16 @@ def test_a_killed_router_is_restarted_and_services_reconnect(tmp_path: Path, fre
         assert launcher.process.returncode == 0
 
 
-@pytest.mark.skipif(shutil.which("openssl") is None, reason="needs the openssl CLI to make certificates")
 def test_launcher_runs_services_over_tls_with_passwords_by_configuration_only(
         tmp_path: Path, free_port: int) -> None:
-    configs = write_secure_configs(tmp_path)
+    """The generic flags with files of a secure bundle (``--secure DIR`` does this per service)."""
+    bundle = tmp_path / "bundle"
+    make_bundle(BundleRequest(out=bundle))
     profiles = write_profiles(tmp_path, "      monitor: {args: [--period, '0.5']}\n")
     with ServiceProcess("deploy.launcher", "up", "test", "--profiles", str(profiles),
                         "--port", str(free_port), "--transport", "tls",
-                        "--router-config", str(configs.router),
-                        "--service-config", str(configs.service)) as launcher:
+                        "--router-config", str(router_config_path(bundle)),
+                        "--service-config", str(service_config_path(bundle, "monitor"))) as launcher:
         launcher.wait_for(r"listening on tls/127\.0\.0\.1:", 20)
         launcher.wait_for(r"^\[monitor\] .*status monitor: alive, running", 30)
         assert launcher.terminate(timeout=15) < 5.0

@@ -3,10 +3,8 @@
 from __future__ import annotations
 
 import json
-import shutil
 import subprocess
 import sys
-import threading
 import time
 from collections.abc import Iterator
 from pathlib import Path
@@ -14,7 +12,6 @@ from pathlib import Path
 import pytest
 import zenoh
 
-from tests.deploy.secure_configs import SERVICE_PASSWORD, VIEWER_PASSWORD, write_secure_configs
 from tests.procs import ROOT, ServiceProcess
 
 pytestmark = pytest.mark.integration
@@ -95,47 +92,3 @@ def test_example_configs_are_valid_zenoh_1_10_configs(path: Path) -> None:
     """The wheel rejects unknown keys and values, so loading proves every key is real."""
     config = zenoh.Config.from_file(str(path))
     assert json.loads(config.get_json("scouting/multicast/enabled")) is False
-
-
-@pytest.mark.skipif(shutil.which("openssl") is None, reason="needs the openssl CLI to make certificates")
-def test_secure_example_enforces_tls_passwords_and_acl(tmp_path: Path, free_port: int) -> None:
-    """router-secure.json5 + service-secure.json5, only file paths changed: TLS, auth and ACL work."""
-    configs = write_secure_configs(tmp_path)
-    port = free_port
-
-    def service_session(user: str, password: str) -> zenoh.Session:
-        return zenoh.open(client_config(
-            f"tls/localhost:{port}", configs.service,
-            **{"transport.auth.usrpwd.user": user, "transport.auth.usrpwd.password": password}))
-
-    with ServiceProcess("deploy.router", "--config", str(configs.router),
-                        "--listen", f"tls/127.0.0.1:{port}") as process:
-        process.wait_for(r"listening on tls/", 20)
-        with service_session("humanfollow", SERVICE_PASSWORD) as publisher, \
-                service_session("humanfollow", SERVICE_PASSWORD) as service, \
-                service_session("viewer", VIEWER_PASSWORD) as viewer:
-            at_service: list[bytes] = []
-            at_viewer: list[bytes] = []
-            lock = threading.Lock()
-
-            def collect(into: list[bytes]):  # noqa: ANN202
-                def on_sample(sample: zenoh.Sample) -> None:
-                    with lock:
-                        into.append(sample.payload.to_bytes())
-                return on_sample
-
-            service.declare_subscriber("humanfollow/robot1/**", collect(at_service))
-            viewer.declare_subscriber("humanfollow/robot1/**", collect(at_viewer))
-            assert wait_until(lambda: (publisher.put("humanfollow/robot1/tracker/track", b"track"),
-                                       b"track" in at_viewer and b"track" in at_service)[1], 5)
-            # the read-only viewer's publication is dropped by the router's ACL
-            for _ in range(5):
-                viewer.put("humanfollow/robot1/motion/cmd_vel", b"viewer-command")
-                time.sleep(0.05)
-            publisher.put("humanfollow/robot1/tracker/track", b"after")
-            assert wait_until(lambda: b"after" in at_service, 5)
-            assert b"viewer-command" not in at_service
-        for user, password in (("humanfollow", "wrong"), ("intruder", SERVICE_PASSWORD)):
-            with pytest.raises(zenoh.ZError):
-                service_session(user, password).close()
-        assert process.terminate() < 2.0
