@@ -202,3 +202,34 @@ def test_every_topic_of_keys_py_has_a_publisher_and_a_reader() -> None:
                 and hasattr(getattr(keys, name), "request")]
     for name in services:
         assert [role for role in ROLES if name in role.serves], f"no role answers {name}"
+
+
+# --- compose -----------------------------------------------------------------------------------
+def test_the_compose_overlay_gives_each_container_its_own_role_only(tmp_path: Path) -> None:
+    import jsonschema
+    import yaml
+
+    from tests.deploy.test_deploy_compose import compose_schema
+    base = yaml.safe_load((ROOT / "docker-compose.yml").read_text())
+    overlay = yaml.safe_load((ROOT / "deploy" / "compose.secure.yml").read_text())
+    schema = compose_schema()
+    validator = jsonschema.validators.validator_for(schema)(schema)
+    assert not list(validator.iter_errors(overlay))
+    installed = Path("/etc/humanfollow")
+    make_bundle(BundleRequest(out=tmp_path / "b", install_dir=installed, hosts=("router",),
+                              listen="tls/0.0.0.0:7447"))
+    router = overlay["services"]["router"]
+    mounted = {volume.rsplit(":", 2)[1] for volume in router["volumes"]}
+    assert Path(router["command"][1]).parent.as_posix() in mounted
+    assert router["command"][1] == router_config_path(installed).as_posix()
+    for name in base["services"]:
+        if name == "router":
+            continue
+        assert name in CLIENT_ROLES, f"compose service {name} has no role in deploy/secure/roles.py"
+        service = overlay["services"][name]
+        assert service["environment"]["HF_ZENOH_CONFIG"] == service_config_path(installed, name).as_posix()
+        assert service["environment"]["HF_ZENOH_CONNECT"] == "tls/router:7447"
+        assert [volume.rsplit(":", 2)[1] for volume in service["volumes"]] == [f"/etc/humanfollow/{name}"]
+        assert service["volumes"][0].rsplit(":", 2)[0].endswith(f"}}/{name}")
+        text = service_config_path(tmp_path / "b", name).read_text()
+        assert f'"/etc/humanfollow/{name}/{name}-key.pem"' in text and "tls/router:7447" in text
