@@ -6,9 +6,10 @@
     humanfollow up sim --secure secrets/robot1          # the launcher uses the bundle
     python -m deploy.secure roles                       # what each role may do
 
-``--host`` names the host names and addresses the router certificate is valid for (clients
-check it: connect with one of them); the first is the one the role configs connect to (the
-launcher and HF_ZENOH_CONNECT override it). Exit code 2: the output folder is not empty
+``--host`` names the host names and addresses other machines reach the router by (clients check
+the certificate's names: connect with one of them); the certificate is valid for localhost,
+127.0.0.1 and ::1 too. The first is the one the role configs connect to (the launcher and
+HF_ZENOH_CONNECT override it). Exit code 2: the output folder is not empty
 (``--force`` replaces) or an argument is wrong.
 """
 
@@ -20,7 +21,7 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from deploy.secure.bundle import DEFAULT_HOSTS, BundleError, BundleRequest, make_bundle
-from deploy.secure.roles import ROLES
+from deploy.secure.roles import markdown_table
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -30,29 +31,20 @@ def build_parser() -> argparse.ArgumentParser:
     init.add_argument("--out", type=Path, required=True, help="output folder (created; must be empty)")
     init.add_argument("--robot-id", default="robot1", help="the robot namespace the ACL covers")
     init.add_argument("--host", action="append", default=[], metavar="NAME",
-                      help=f"router certificate name or address (repeat; default {', '.join(DEFAULT_HOSTS)})")
+                      help="the router's host name or address for other machines (repeat; localhost always)")
     init.add_argument("--listen", default="tls/127.0.0.1:7447", metavar="ENDPOINT",
                       help="router endpoint (default tls/127.0.0.1:7447; tls/0.0.0.0:7447 for other machines)")
     init.add_argument("--install-dir", type=Path, default=None, metavar="DIR",
                       help="where the folder will be at run time (paths in the configs; default --out)")
     init.add_argument("--force", action="store_true", help="replace the files of a non-empty --out")
-    commands.add_parser("roles", help="print what each role may publish, read, answer and ask")
+    commands.add_parser("roles", help="print what each role may put, read, answer and ask (markdown)")
     return parser
-
-
-def _print_roles() -> None:
-    for role in ROLES:
-        print(f"{role.name}: {role.description}")
-        for what, names in (("puts", role.puts), ("reads", role.reads), ("answers", role.serves),
-                            ("asks", role.asks)):
-            if names:
-                print(f"    {what}: {', '.join(names)}")
 
 
 def main(argv: Sequence[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     if args.command == "roles":
-        _print_roles()
+        print(markdown_table(), end="")
         return 0
     if not args.listen.startswith("tls/"):
         print(f"--listen {args.listen}: the secure router listens on tls/ endpoints only", file=sys.stderr)

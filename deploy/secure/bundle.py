@@ -38,7 +38,7 @@ class BundleError(ValueError):
 class BundleRequest:
     out: Path
     robot_id: str = "robot1"
-    hosts: tuple[str, ...] = DEFAULT_HOSTS      # names and addresses in the router certificate
+    hosts: tuple[str, ...] = DEFAULT_HOSTS      # the router's names (DEFAULT_HOSTS are always added)
     listen: str = f"tls/127.0.0.1:{DEFAULT_PORT}"  # the router's endpoint (loopback by default)
     install_dir: Path | None = None             # where DIR will be at run time
     force: bool = False
@@ -123,7 +123,8 @@ def make_bundle(request: BundleRequest) -> dict[str, str]:
     _write(out / "ca-key.pem", ca.private_key_pem, private=True)
 
     passwords = {role: secrets.token_urlsafe(24) for role in CLIENT_ROLES}
-    server = ca.issue_server(request.hosts)
+    # the robot's own services reach the router as localhost: always valid for it too
+    server = ca.issue_server(list(dict.fromkeys((*request.hosts, *DEFAULT_HOSTS))))
     router = out / "router"
     _write(router / "ca.pem", ca.certificate_pem)
     _write(router / "router.pem", server.certificate)

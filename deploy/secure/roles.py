@@ -92,3 +92,18 @@ def readers_of(name: str) -> set[str]:
 
 def publishers_of(name: str) -> set[str]:
     return {role.name for role in ROLES if name in role.puts}
+
+
+def markdown_table() -> str:
+    """The table of docs/security.md: per role, the keys under ``humanfollow/<robot>/``."""
+    keys = Keys("robot")
+    prefix = f"humanfollow/{keys.robot_id}/"
+
+    def cell(names: tuple[str, ...]) -> str:
+        shown = [key_of(keys, name).removeprefix(prefix) or "**" for name in names]
+        return ", ".join(f"`{key}`" for key in shown) or "—"
+
+    rows = ["| role | puts | reads | answers (queryable) | asks (query) |", "|---|---|---|---|---|"]
+    rows += [f"| `{role.name}` | {cell(role.puts)} | {cell(role.reads)} | {cell(role.serves)} | "
+             f"{cell(role.asks)} |" for role in ROLES]
+    return "\n".join(rows) + "\n"

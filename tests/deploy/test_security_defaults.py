@@ -9,7 +9,9 @@ import subprocess
 import sys
 from pathlib import Path
 
+import jsonschema
 import pytest
+import yaml
 import zenoh
 from cryptography import x509
 from cryptography.x509.oid import ExtendedKeyUsageOID, NameOID
@@ -25,6 +27,7 @@ from shared.bus import ExposedError, zenoh_config
 from shared.endpoints import exposure_problems, is_loopback
 from shared.keys import Keys
 from shared.settings import BusSettings, add_bus_arguments, bus_settings_from_args
+from tests.deploy.test_deploy_compose import compose_schema
 from tests.procs import ROOT
 
 
@@ -150,7 +153,7 @@ def test_the_bundle_is_a_ca_a_router_and_one_private_folder_per_role(bundle: Pat
     router.verify_directly_issued_by(ca)
     names = router.extensions.get_extension_for_class(x509.SubjectAlternativeName).value
     assert names.get_values_for_type(x509.DNSName) == ["localhost", "robot1.local"]
-    assert [str(a) for a in names.get_values_for_type(x509.IPAddress)] == ["192.168.1.20"]
+    assert [str(a) for a in names.get_values_for_type(x509.IPAddress)] == ["192.168.1.20", "127.0.0.1", "::1"]
     for role in CLIENT_ROLES:
         certificate = x509.load_pem_x509_certificate((bundle / role / f"{role}.pem").read_bytes())
         certificate.verify_directly_issued_by(ca)
@@ -173,7 +176,7 @@ def test_the_cli_refuses_a_non_empty_folder_and_a_plain_listener(bundle: Path, t
     assert secure_main(["init", "--out", str(bundle)]) == 2
     assert secure_main(["init", "--out", str(tmp_path / "new"), "--listen", "tcp/0.0.0.0:7447"]) == 2
     assert secure_main(["roles"]) == 0
-    assert "motion: the velocity controller" in capsys.readouterr().out
+    assert "| `motion` | `motion/cmd_vel` | `tracker/track` |" in capsys.readouterr().out
 
 
 # --- the role table ----------------------------------------------------------------------------
@@ -206,10 +209,6 @@ def test_every_topic_of_keys_py_has_a_publisher_and_a_reader() -> None:
 
 # --- compose -----------------------------------------------------------------------------------
 def test_the_compose_overlay_gives_each_container_its_own_role_only(tmp_path: Path) -> None:
-    import jsonschema
-    import yaml
-
-    from tests.deploy.test_deploy_compose import compose_schema
     base = yaml.safe_load((ROOT / "docker-compose.yml").read_text())
     overlay = yaml.safe_load((ROOT / "deploy" / "compose.secure.yml").read_text())
     schema = compose_schema()
@@ -233,3 +232,8 @@ def test_the_compose_overlay_gives_each_container_its_own_role_only(tmp_path: Pa
         assert service["volumes"][0].rsplit(":", 2)[0].endswith(f"}}/{name}")
         text = service_config_path(tmp_path / "b", name).read_text()
         assert f'"/etc/humanfollow/{name}/{name}-key.pem"' in text and "tls/router:7447" in text
+
+
+def test_the_docs_table_is_the_codes() -> None:
+    from deploy.secure.roles import markdown_table
+    assert markdown_table() in (ROOT / "docs" / "security.md").read_text()
