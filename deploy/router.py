@@ -76,12 +76,15 @@ def build_config(settings: RouterSettings) -> zenoh.Config:
             config.insert_json5("listen/endpoints", json.dumps(list(settings.listen)))
         elif config.get_json("listen/endpoints") == zenoh.Config().get_json("listen/endpoints"):
             config.insert_json5("listen/endpoints", json.dumps([LOOPBACK_LISTEN["router"]]))
+        if json.loads(config.get_json("scouting/multicast/enabled")) is None:  # Zenoh's default: on
+            config.insert_json5("scouting/multicast/enabled", "false")
     except zenoh.ZError as error:
         raise RouterConfigError(f"router config {settings.config_file}: {error}") from error
     problems = exposure_problems(
         listen_endpoints(config),
         authenticated=json.loads(config.get_json("transport/auth/usrpwd/dictionary_file")) is not None,
-        acl_enabled=json.loads(config.get_json("access_control/enabled")) is True)
+        acl_enabled=json.loads(config.get_json("access_control/enabled")) is True,
+        multicast=json.loads(config.get_json("scouting/multicast/enabled")) is not False)
     if problems:
         raise RouterConfigError(f"refusing to listen beyond loopback: {'; '.join(problems)}; {EXPOSURE_HINT}")
     return config

@@ -84,7 +84,8 @@ def zenoh_config(settings: BusSettings) -> zenoh.Config:
     problems = exposure_problems(
         _endpoints(config, "listen/endpoints", mode),
         authenticated=_get(config, "transport/auth/usrpwd/dictionary_file") is not None,
-        acl_enabled=_get(config, "access_control/enabled") is True)
+        acl_enabled=_get(config, "access_control/enabled") is True,
+        multicast=settings.multicast_scouting)
     if problems:
         raise ExposedError(f"refusing to listen beyond loopback: {'; '.join(problems)}; {EXPOSURE_HINT}")
     return config

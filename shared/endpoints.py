@@ -51,14 +51,20 @@ def is_loopback(endpoint: str) -> bool:
         return False  # a host name: it may resolve to anything
 
 
-def exposure_problems(listen: Iterable[str], *, authenticated: bool, acl_enabled: bool) -> list[str]:
-    """Why these listeners must not run (empty when they are all loopback or all protected)."""
+def exposure_problems(listen: Iterable[str], *, authenticated: bool, acl_enabled: bool,
+                      multicast: bool = False) -> list[str]:
+    """Why these listeners must not run (empty when they are all loopback or all protected).
+
+    Multicast scouting counts as a listener beyond loopback: it answers on every interface
+    with the session's endpoints."""
     endpoints = list(listen)
     exposed = [endpoint for endpoint in endpoints if not is_loopback(endpoint)]
-    if not exposed:
+    if not exposed and not multicast:
         return []
     problems = [f"{endpoint} is not TLS" for endpoint in endpoints
                 if split_endpoint(endpoint)[0] not in ENCRYPTED_PROTOCOLS and not is_loopback(endpoint)]
+    if multicast:
+        problems.append("multicast scouting is on (it answers on every interface)")
     if not authenticated:
         problems.append("no user/password dictionary (transport.auth.usrpwd.dictionary_file)")
     if not acl_enabled:

@@ -31,7 +31,8 @@ class BusSettings(BaseModel):
     listen: tuple[str, ...] = Field(
         default=(), description="endpoints to listen on; unset: a peer or router listens on loopback only")
     connect: tuple[str, ...] = Field(default=(), description="endpoints to connect to (router or peers)")
-    multicast_scouting: bool = Field(default=False, description="discover peers by UDP multicast")
+    multicast_scouting: bool = Field(
+        default=False, description="discover peers by UDP multicast (refused without passwords and ACL)")
     zenoh_config: Path | None = Field(
         default=None, description="Zenoh json5 file applied first (TLS, auth, ACL); flags override it")
     max_message_bytes: int = Field(default=DEFAULT_MAX_BYTES, gt=0, description="larger payloads are rejected")
@@ -77,7 +78,8 @@ def add_bus_arguments(parser: argparse.ArgumentParser) -> None:
     group.add_argument("--connect", nargs="*", metavar="ENDPOINT", help=f"[{_ENV['connect']}, comma separated]")
     group.add_argument("--zenoh-config", type=Path, metavar="FILE", help=f"json5 config [{_ENV['zenoh_config']}]")
     group.add_argument("--multicast-scouting", action="store_true", default=None,
-                       help=f"enable multicast discovery [{_ENV['multicast_scouting']}=1]")
+                       help=f"enable multicast discovery; it answers on every interface, so it needs "
+                            f"passwords and an ACL in --zenoh-config [{_ENV['multicast_scouting']}=1]")
     group.add_argument("--log-level", help=f"DEBUG, INFO, WARNING … [{_ENV['log_level']}]")
 
 

@@ -93,6 +93,8 @@ def test_a_listener_beyond_loopback_needs_tls_passwords_and_acl(bundle: Path) ->
         zenoh_config(from_flags("--mode", "peer", "--listen", "tls/0.0.0.0:0",
                                 "--zenoh-config", str(service_config_path(bundle, "viewer"))))
     assert listen_of(zenoh_config(from_flags("--listen", "tcp/127.0.0.1:7450"))) == ["tcp/127.0.0.1:7450"]
+    with pytest.raises(ExposedError, match="multicast scouting is on"):
+        zenoh_config(from_flags("--multicast-scouting"))
 
 
 @pytest.mark.parametrize("endpoint,loopback", [
@@ -116,9 +118,19 @@ def test_the_default_router_listens_on_loopback() -> None:
     assert listen_of(build_config(RouterSettings())) == ["tcp/127.0.0.1:7447"]
 
 
-def test_the_router_refuses_an_unprotected_network_listener_and_accepts_the_bundle(bundle: Path) -> None:
+def test_the_router_refuses_an_unprotected_network_listener_and_accepts_the_bundle(
+        bundle: Path, tmp_path: Path) -> None:
     with pytest.raises(RouterConfigError, match="refusing to listen beyond loopback"):
         build_config(RouterSettings(listen=("tcp/0.0.0.0:7447",)))
+    silent = tmp_path / "silent.json5"   # says nothing about scouting: Zenoh would turn multicast on
+    silent.write_text('{ mode: "router" }')
+    config = build_config(RouterSettings(config_file=silent))
+    assert json.loads(config.get_json("scouting/multicast/enabled")) is False
+    assert listen_of(config) == ["tcp/127.0.0.1:7447"]
+    loud = tmp_path / "loud.json5"
+    loud.write_text('{ mode: "router", scouting: { multicast: { enabled: true } } }')
+    with pytest.raises(RouterConfigError, match="multicast scouting is on"):
+        build_config(RouterSettings(config_file=loud))
     secure = build_config(RouterSettings(config_file=router_config_path(bundle), listen=("tls/0.0.0.0:7447",)))
     assert listen_of(secure) == ["tls/0.0.0.0:7447"]
     result = subprocess.run([sys.executable, "-m", "deploy.router", "--listen", "tcp/0.0.0.0:7447"],
