@@ -144,6 +144,7 @@ def test_no_credential_but_motions_drives_the_base_and_only_reid_and_operator_in
     """(c) and (d): every other role's own credential. Also: nobody fakes motion's health or
     liveliness (the healthcheck and the monitor trust those)."""
     seq = 1000 + ATTACKERS.index(role)
+    tokens_before = len(witness.alive)
     with deployment.open(role) as session:
         replies = attack(session, seq)
     control(deployment, witness)
@@ -151,7 +152,7 @@ def test_no_credential_but_motions_drives_the_base_and_only_reid_and_operator_in
     assert KEYS.cmd_vel.key not in got, f"{role} delivered a command to the base: {got}"
     assert (KEYS.reacquired.key in got) == (role == "reid"), got
     assert KEYS.health("motion").key not in got, f"{role} faked motion's health: {got}"
-    assert KEYS.alive("motion") not in witness.alive, f"{role} faked motion's liveliness"
+    assert KEYS.alive("motion") not in witness.alive[tokens_before:], f"{role} faked motion's liveliness"
     initialised = {key for key in (KEYS.target_init.key, KEYS.tracker_init.key) if key in got}
     if role in TRACKER_INITIALISERS:
         assert initialised == {KEYS.target_init.key, KEYS.tracker_init.key}, got
@@ -171,6 +172,7 @@ def test_motions_credential_drives_the_base_and_nothing_else(
     got = delivered(witness, 2000)
     assert got.get(KEYS.cmd_vel.key, 0) >= 6 * 2, got  # 6 puts, to the sim and to the ros2 bridge
     assert set(got) == {KEYS.cmd_vel.key, KEYS.health("motion").key}, got  # and its own health
+    assert KEYS.alive("motion") in witness.alive  # the liveliness witness sees a real token
     assert replies == 0
 
 
