@@ -95,9 +95,15 @@ class LaunchSettings(BaseModel):
         if self.bind not in LOOPBACK_BINDS and self.secure is None:
             raise ValueError(f"--bind {self.bind} lets other machines in: that needs --secure DIR "
                              f"(TLS and per-service credentials; python -m deploy.secure init --out DIR)")
-        if self.secure is not None and not router_config_path(self.secure).is_file():
-            raise ValueError(f"--secure {self.secure}: no {router_config_path(self.secure)} "
-                             "(make the bundle with python -m deploy.secure init --out DIR)")
+        if self.secure is None:
+            return self
+        for needed in (router_config_path(self.secure), service_config_path(self.secure, READINESS_ROLE)):
+            if not needed.is_file():
+                raise ValueError(f"--secure {self.secure}: no {needed} "
+                                 "(make the bundle with python -m deploy.secure init --out DIR)")
+        if f'"humanfollow/{self.robot_id}/' not in router_config_path(self.secure).read_text():
+            raise ValueError(f"--secure {self.secure} is not a bundle of robot {self.robot_id!r} "
+                             "(python -m deploy.secure init --robot-id ...)")
         return self
 
     @property

@@ -142,6 +142,8 @@ def test_the_router_refuses_an_unprotected_network_listener_and_accepts_the_bund
 def test_the_launcher_lets_other_machines_in_only_with_a_secure_bundle(bundle: Path) -> None:
     with pytest.raises(ValidationError, match="needs --secure"):
         LaunchSettings(profile="sim", bind="0.0.0.0")
+    with pytest.raises(ValidationError, match="not a bundle of robot 'robot2'"):
+        LaunchSettings(profile="sim", secure=bundle, robot_id="robot2")
     settings = LaunchSettings(profile="sim", bind="0.0.0.0", secure=bundle)
     router, *services = plan(settings, load_profiles())
     assert router.argv[-1] == "tls/0.0.0.0:7447" and str(router_config_path(bundle)) in router.argv
