@@ -71,6 +71,9 @@ def zenoh_config(settings: BusSettings) -> zenoh.Config:
     file_mode = _get(config, "mode")
     connects = bool(settings.connect) or bool(_endpoints(config, "connect/endpoints", "client"))
     mode = settings.session_mode(file_mode if isinstance(file_mode, str) else None, connects)
+    if mode == "client" and settings.listen:
+        raise BusError(f"{settings.zenoh_config} makes this session a client, and a client never listens: "
+                       "drop --listen, or run as --mode peer")
     config.insert_json5("mode", json.dumps(mode))
     config.insert_json5("scouting/multicast/enabled", json.dumps(settings.multicast_scouting))
     if mode == "client":

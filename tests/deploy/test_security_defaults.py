@@ -23,7 +23,7 @@ from deploy.router import RouterConfigError, RouterSettings, build_config
 from deploy.secure.__main__ import main as secure_main
 from deploy.secure.bundle import BundleRequest, make_bundle, router_config_path, service_config_path
 from deploy.secure.roles import BY_NAME, CLIENT_ROLES, ROLES, publishers_of, readers_of
-from shared.bus import ExposedError, zenoh_config
+from shared.bus import BusError, ExposedError, zenoh_config
 from shared.endpoints import exposure_problems, is_loopback
 from shared.keys import Keys
 from shared.settings import BusSettings, add_bus_arguments, bus_settings_from_args
@@ -71,6 +71,8 @@ def test_a_config_files_mode_counts_and_a_flag_or_the_environment_overrides_it(t
                     'listen: { endpoints: ["tcp/0.0.0.0:0"] } }')
     config = zenoh_config(from_flags("--zenoh-config", str(file)))
     assert (mode_of(config), listen_of(config)) == ("client", [])  # a client's listeners are dropped
+    with pytest.raises(BusError, match="a client never listens"):
+        zenoh_config(from_flags("--zenoh-config", str(file), "--listen", "tcp/127.0.0.1:0"))
     peer = tmp_path / "peer.json5"
     peer.write_text('{ mode: "peer", connect: { endpoints: ["tcp/127.0.0.1:7447"] } }')
     assert mode_of(zenoh_config(from_flags("--zenoh-config", str(peer)))) == "peer"
