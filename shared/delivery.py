@@ -122,6 +122,9 @@ class Queue(_Subscription, Generic[M]):
         super().__init__(decoder)
         self._items: collections.deque[M] = collections.deque()
         self._maxsize = maxsize
+        self.last_arrival_s = -float("inf")
+        """Host monotonic time the newest valid message arrived (stamped on the transport's thread,
+        so a reader that was blocked still knows how old what it finds is)."""
 
     def offer(self, key: str, payload: bytes) -> None:
         message = self._decoder(key, payload)
@@ -129,6 +132,7 @@ class Queue(_Subscription, Generic[M]):
             return
         with self._cond:
             self.received += 1
+            self.last_arrival_s = time.monotonic()
             if len(self._items) >= self._maxsize:
                 self._items.popleft()
                 self.dropped += 1

@@ -100,8 +100,7 @@ def _run(rt: ServiceRuntime, settings: SimServiceSettings) -> None:
 NODE = Node(
     name="sim", summary="Simulated RGB-D camera, people and robot base, closed loop on the bus.",
     settings=SimServiceSettings, run=_run,
-    inputs=(Input("cmd_vel", "queue"), Input("cmd_vel", "callback"),  # callback: the base's deadman
-            Input("tracks", "queue", optional=True)),  # tracks: lockstep pacing
+    inputs=(Input("cmd_vel", "queue"), Input("tracks", "queue", optional=True)),  # tracks: lockstep pacing
     outputs=("frames", "ground_truth", "odometry", "slam_pose"),
     tools={"render": _render, "watch": _watch, "list": _list},
 )

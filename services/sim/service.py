@@ -123,6 +123,7 @@ def run(bus: ZenohBus | MemoryBus, settings: SimServiceSettings, stopping: threa
             bus.publisher(keys.slam_pose) as slam, bus.queue(keys.cmd_vel, maxsize=64) as commands, \
             (bus.queue(keys.tracks, maxsize=64) if settings.pacing == "lockstep" else nullcontext()) as tracks:
         # only lockstep reads the tracker's results: an unread queue would overflow every frame
+        arrivals.watch(commands)
         start = time.monotonic()
         tracking = False   # lockstep engages once the tracker has answered a frame
         try:
@@ -189,14 +190,18 @@ DEADMAN_CHECK_S = 0.02
 
 
 class Arrivals:
-    """When the newest command reached this process (stamped on the bus's thread, so commands
-    that queued while the loop was blocked are known to be old)."""
+    """When the newest command reached this process: the command queue stamps each arrival on the
+    bus's thread, so commands that queued while the loop was blocked are known to be old."""
 
     def __init__(self) -> None:
-        self.newest_s = -float("inf")
+        self._queue: Queue[VelocityCommand] | None = None
 
-    def on_command(self, _command: VelocityCommand) -> None:
-        self.newest_s = time.monotonic()
+    def watch(self, commands: Queue[VelocityCommand]) -> None:
+        self._queue = commands
+
+    @property
+    def newest_s(self) -> float:
+        return -float("inf") if self._queue is None else self._queue.last_arrival_s
 
 
 @contextmanager
@@ -215,7 +220,7 @@ def base_deadman(bus: ZenohBus | MemoryBus, sim: Simulation, deadman: Deadman) -
             _stop_on_trip(sim, deadman, time.monotonic())
 
     thread = threading.Thread(target=watch, name="sim-deadman", daemon=True)
-    with bus.watch_alive(on_alive), bus.subscribe(bus.keys.cmd_vel, arrivals.on_command):
+    with bus.watch_alive(on_alive):
         thread.start()
         try:
             yield arrivals

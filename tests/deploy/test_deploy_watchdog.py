@@ -23,7 +23,7 @@ from tests.procs import ROOT, ServiceProcess
 pytestmark = pytest.mark.integration
 
 RESTART_WITHIN_S = 2.0
-TWO_MONITORS = ("      monitor: {args: [--period, '0.5']}\n"
+TWO_MONITORS = ("      monitor: {args: [--period-s, '0.5']}\n"
                 "      other: {module: services.monitor, args: [--name, other]}\n")
 
 

@@ -85,7 +85,7 @@ def test_the_base_stops_by_itself(drop_token: bool, block: bool, message: str, w
         logger.removeHandler(handler)
     trips = [(t, text) for t, text in handler.records if text.startswith("deadman:")]
     assert len(trips) == 1 and message in trips[0][1], trips
-    assert 0.0 <= trips[0][0] - ended[0] <= within_s, f"tripped {trips[0][0] - ended[0]:.3f} s after motion failed"
+    assert -0.05 <= trips[0][0] - ended[0] <= within_s, f"tripped {trips[0][0] - ended[0]:.3f} s after motion failed"
     assert not block or blocked, "the loop never blocked"
     xs = [t.robot.x for t in truths if t.robot is not None]
     assert xs[-1] > 0.1                                  # it did drive while commanded

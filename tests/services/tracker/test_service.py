@@ -232,6 +232,9 @@ def test_a_burst_of_frames_of_another_size_is_rejected_and_tracking_goes_on() ->
                                    rgb=np.zeros((48, 64, 3), np.uint8)))
             assert h.service.poll(timeout=0.0) is None
         assert h.rt.counters.rejected == 60
-        track = h.send(63)
+        # the next real frame, stamped as if the burst took no time (the test sends it at once:
+        # a frame stamped 6 s on would be refused as ahead of the capture clock)
+        h.frames.put(frame(63).model_copy(update={"stamp_ns": frame(3).stamp_ns}))
+        track = h.service.poll(timeout=0.0)
         assert track is not None and track.frame_seq == 63 and track.track_id == 0
         assert track.box == h.tracks[2].box        # the fake tracker's box, untouched by the burst
