@@ -1,0 +1,138 @@
+"""ROS camera topics -> ``RGBDFrame``: stamp checks and the pairing of colour, depth and CameraInfo.
+
+Colour and depth arrive as separate messages; a frame is made when a colour and a depth message
+have header stamps within ``pair_tolerance_s`` of each other (a RealSense driver gives both the
+same stamp), with the intrinsics of the newest ``CameraInfo`` (``K``). Messages are kept raw
+until paired, so an unpaired image is never decoded. Pixels go through the decoders of
+``services.camera.rosbag`` (the bag source), so a topic and a bag give the same arrays. Without a
+depth topic, colour frames go out alone. Until a CameraInfo arrives no frame is made: guessed
+intrinsics would put the person in the wrong place.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import deque
+from collections.abc import Callable
+from dataclasses import dataclass
+
+from services.camera.rosbag import colour_to_rgb, depth_to_mm
+from services.ros2 import cdr
+from services.ros2.mapping import ns_of
+from services.ros2.rejects import RosInputError
+from shared.schemas import CameraIntrinsics, RGBDFrame
+
+COLOUR_ENCODINGS = ("rgb8", "bgr8", "rgba8", "bgra8", "mono8")
+DEPTH_ENCODINGS = ("16UC1", "MONO16", "32FC1")
+PENDING = 4
+"""Unpaired messages kept per stream (a few frames of skew between the two topics)."""
+
+
+class StampGuard:
+    """Rejects a topic's messages whose stamp is stale (or too far ahead) or not after the last."""
+
+    def __init__(self, max_age_s: float, clock_ns: Callable[[], int]) -> None:
+        self.max_age_ns = int(max_age_s * 1e9)
+        self.clock_ns = clock_ns
+        self.last_ns: int | None = None
+
+    def check(self, stamp_ns: int, what: str) -> int:
+        age = self.clock_ns() - stamp_ns
+        if stamp_ns <= 0 or abs(age) > self.max_age_ns:
+            raise RosInputError("stale-stamp", f"{what} stamp {stamp_ns} is {age / 1e9:+.3f} s from now")
+        if self.last_ns is not None and stamp_ns <= self.last_ns:
+            raise RosInputError("non-monotonic-stamp",
+                                f"{what} stamp {stamp_ns} is not after the previous {self.last_ns}")
+        self.last_ns = stamp_ns
+        return stamp_ns
+
+
+@dataclass(frozen=True)
+class _Pending:
+    stamp_ns: int
+    msg: object
+
+
+def intrinsics_of(info: object) -> CameraIntrinsics:
+    k = [float(v) for v in info.k]  # type: ignore[attr-defined]
+    width, height = int(info.width), int(info.height)  # type: ignore[attr-defined]
+    if len(k) != 9 or not all(math.isfinite(v) for v in k) or k[0] <= 0 or k[4] <= 0 or width <= 0 or height <= 0:
+        raise RosInputError("bad-camera-info", f"CameraInfo K={k} {width}x{height} is not a pinhole camera")
+    return CameraIntrinsics(fx=k[0], fy=k[4], cx=k[2], cy=k[5], width=width, height=height)
+
+
+class FrameAssembler:
+    """Feed it decoded ROS messages; it returns an ``RGBDFrame`` when one is complete."""
+
+    def __init__(self, *, pair_tolerance_s: float, max_age_s: float, frame_id: str, with_depth: bool,
+                 compressed: bool, clock_ns: Callable[[], int]) -> None:
+        self.tolerance_ns = int(pair_tolerance_s * 1e9)
+        self.frame_id = frame_id
+        self.with_depth = with_depth
+        self.colour_type = cdr.COMPRESSED_IMAGE if compressed else cdr.IMAGE
+        self.colour_guard = StampGuard(max_age_s, clock_ns)
+        self.depth_guard = StampGuard(max_age_s, clock_ns)
+        self.intrinsics: CameraIntrinsics | None = None
+        self.colour: deque[_Pending] = deque(maxlen=PENDING)
+        self.depth: deque[_Pending] = deque(maxlen=PENDING)
+        self.seq = 0
+        self.waiting_for_info = 0
+
+    def on_camera_info(self, info: object) -> None:
+        self.intrinsics = intrinsics_of(info)
+
+    def on_colour(self, msg: object) -> RGBDFrame | None:
+        stamp = self.colour_guard.check(ns_of(msg.header.stamp), "colour")  # type: ignore[attr-defined]
+        if self.colour_type == cdr.IMAGE:
+            self._check_encoding(msg, COLOUR_ENCODINGS, "colour")
+        self.colour.append(_Pending(stamp, msg))
+        return self._pair()
+
+    def on_depth(self, msg: object) -> RGBDFrame | None:
+        stamp = self.depth_guard.check(ns_of(msg.header.stamp), "depth")  # type: ignore[attr-defined]
+        self._check_encoding(msg, DEPTH_ENCODINGS, "depth")
+        self.depth.append(_Pending(stamp, msg))
+        return self._pair()
+
+    @staticmethod
+    def _check_encoding(msg: object, allowed: tuple[str, ...], what: str) -> None:
+        encoding = str(msg.encoding)  # type: ignore[attr-defined]
+        if encoding.lower() not in (a.lower() for a in allowed):
+            raise RosInputError("wrong-encoding", f"{what} encoding {encoding!r} (expected one of {allowed})")
+        height, width, step = int(msg.height), int(msg.width), int(msg.step)  # type: ignore[attr-defined]
+        if len(msg.data) != height * step or height <= 0 or width <= 0:  # type: ignore[attr-defined]
+            raise RosInputError("size-mismatch", f"{what} has {len(msg.data)} bytes for "  # type: ignore[attr-defined]
+                                f"{width}x{height}, step {step}")
+
+    def _pair(self) -> RGBDFrame | None:
+        if not self.colour:
+            return None
+        if not self.with_depth:
+            return self._frame(self.colour.popleft(), None)
+        for c_index, colour in enumerate(self.colour):
+            for d_index, depth in enumerate(self.depth):
+                if abs(colour.stamp_ns - depth.stamp_ns) <= self.tolerance_ns:
+                    for _ in range(c_index + 1):  # older colour frames will never be paired now
+                        self.colour.popleft()
+                    for _ in range(d_index + 1):
+                        self.depth.popleft()
+                    return self._frame(colour, depth)
+        return None
+
+    def _frame(self, colour: _Pending, depth: _Pending | None) -> RGBDFrame | None:
+        if self.intrinsics is None:
+            self.waiting_for_info += 1
+            return None
+        try:
+            rgb = colour_to_rgb(colour.msg, self.colour_type)
+            depth_mm = depth_to_mm(depth.msg) if depth is not None else None
+        except ValueError as error:
+            raise RosInputError("size-mismatch" if "too small" in str(error) else "wrong-encoding",
+                                str(error)) from None
+        size = (self.intrinsics.height, self.intrinsics.width)
+        if rgb.shape[:2] != size or (depth_mm is not None and depth_mm.shape != size):
+            raise RosInputError("size-mismatch", f"colour {rgb.shape[:2]}, depth "
+                                f"{None if depth_mm is None else depth_mm.shape}, CameraInfo {size}")
+        self.seq += 1
+        return RGBDFrame(stamp_ns=colour.stamp_ns, seq=self.seq, frame_id=self.frame_id,
+                         intrinsics=self.intrinsics, rgb=rgb, depth=depth_mm)
