@@ -85,14 +85,34 @@ class FrameAssembler:
         stamp = self.colour_guard.check(ns_of(msg.header.stamp), "colour")  # type: ignore[attr-defined]
         if self.colour_type == cdr.IMAGE:
             self._check_encoding(msg, COLOUR_ENCODINGS, "colour")
-        self.colour.append(_Pending(stamp, msg))
-        return self._pair()
+        colour = _Pending(stamp, msg)
+        if not self.with_depth:
+            return self._frame(colour, None)
+        depth = self._partner(colour, self.depth)
+        if depth is None:
+            self.colour.append(colour)
+            return None
+        return self._frame(colour, depth)
 
     def on_depth(self, msg: object) -> RGBDFrame | None:
         stamp = self.depth_guard.check(ns_of(msg.header.stamp), "depth")  # type: ignore[attr-defined]
         self._check_encoding(msg, DEPTH_ENCODINGS, "depth")
-        self.depth.append(_Pending(stamp, msg))
-        return self._pair()
+        depth = _Pending(stamp, msg)
+        colour = self._partner(depth, self.colour)
+        if colour is None:
+            self.depth.append(depth)
+            return None
+        return self._frame(colour, depth)
+
+    def _partner(self, new: _Pending, others: deque[_Pending]) -> _Pending | None:
+        """The waiting message nearest in stamp to ``new`` within the tolerance; it and every older
+        one leave the queue (stamps only increase, so they would never pair later)."""
+        best = min(others, key=lambda other: abs(other.stamp_ns - new.stamp_ns), default=None)
+        if best is None or abs(best.stamp_ns - new.stamp_ns) > self.tolerance_ns:
+            return None
+        while others[0] is not best:
+            others.popleft()
+        return others.popleft()
 
     @staticmethod
     def _check_encoding(msg: object, allowed: tuple[str, ...], what: str) -> None:
@@ -103,21 +123,6 @@ class FrameAssembler:
         if len(msg.data) != height * step or height <= 0 or width <= 0:  # type: ignore[attr-defined]
             raise RosInputError("size-mismatch", f"{what} has {len(msg.data)} bytes for "  # type: ignore[attr-defined]
                                 f"{width}x{height}, step {step}")
-
-    def _pair(self) -> RGBDFrame | None:
-        if not self.colour:
-            return None
-        if not self.with_depth:
-            return self._frame(self.colour.popleft(), None)
-        for c_index, colour in enumerate(self.colour):
-            for d_index, depth in enumerate(self.depth):
-                if abs(colour.stamp_ns - depth.stamp_ns) <= self.tolerance_ns:
-                    for _ in range(c_index + 1):  # older colour frames will never be paired now
-                        self.colour.popleft()
-                    for _ in range(d_index + 1):
-                        self.depth.popleft()
-                    return self._frame(colour, depth)
-        return None
 
     def _frame(self, colour: _Pending, depth: _Pending | None) -> RGBDFrame | None:
         if self.intrinsics is None:

@@ -7,6 +7,8 @@ import logging
 import threading
 from typing import Literal
 
+from shared.runtime import Counters
+
 log = logging.getLogger("humanfollow.ros2")
 
 RejectKind = Literal[
@@ -24,9 +26,11 @@ class RosInputError(ValueError):
 
 
 class RejectTally:
-    """Counts rejected messages per kind; logs the first of each kind (per topic) only."""
+    """Counts rejected messages per kind (and in ``counters.rejected``); logs the first of each kind
+    per topic only."""
 
-    def __init__(self) -> None:
+    def __init__(self, counters: Counters | None = None) -> None:
+        self.counters = counters
         self.by_kind: collections.Counter[str] = collections.Counter()
         self._logged: set[tuple[str, str]] = set()
         self._lock = threading.Lock()
@@ -39,6 +43,8 @@ class RejectTally:
     def reject(self, topic: str, error: RosInputError) -> None:
         with self._lock:
             self.by_kind[error.kind] += 1
+            if self.counters is not None:  # Health.rejected
+                self.counters.rejected += 1
             first = (topic, error.kind) not in self._logged
             self._logged.add((topic, error.kind))
         if first:

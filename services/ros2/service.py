@@ -45,7 +45,8 @@ class Ros2Bridge:
         self.wire = wire
         self.bus = bus
         self.rejects = rejects
-        self.counters = counters or Counters()
+        self.counters = counters or rejects.counters or Counters()
+        rejects.counters = self.counters
         self.clock = clock
         self.wall_ns = wall_ns
         self.gate = CommandGate(settings.rate_hz, settings.silence_s)
@@ -118,8 +119,6 @@ class Ros2Bridge:
 
     def _reject(self, topic: str, error: RosInputError) -> None:
         self.rejects.reject(topic, error)
-        with self._lock:
-            self.counters.rejected = self.rejects.total
 
     def _pose_input(self, convert: Callable[[object, int, str], RobotPose], frame: str,
                     publish: Callable[[RobotPose], None], what: str) -> Callable[[object], None]:
@@ -171,7 +170,8 @@ class Ros2Bridge:
                 inputs.append((s.slam_pose_topic, cdr.POSE_COV_STAMPED, self._pose_input(
                     mapping.slam_to_pose, s.map_frame, slam.put, "SLAM pose")))
             for topic, msgtype, handle in inputs:
-                stack.enter_context(self.wire.subscribe(topic, msgtype, self._ros_input(topic, msgtype, handle)))
+                stack.enter_context(self.wire.subscribe(
+                    topic, msgtype, self._ros_input(self.wire.topic(topic), msgtype, handle)))
             stack.enter_context(bus.subscribe(keys.cmd_vel, self.on_motion))
             stack.enter_context(bus.subscribe(keys.target_pose, self.on_target))
             stack.enter_context(bus.subscribe(keys.all_health, self.on_health))

@@ -1,0 +1,115 @@
+"""The pure cores of the bridge: the command gate, stamp checks and colour/depth pairing."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from services.ros2.commands import CommandGate
+from services.ros2.frames import FrameAssembler, StampGuard
+from services.ros2.rejects import RejectTally, RosInputError
+from shared.runtime import Counters
+from shared.schemas import VelocityCommand
+from tests.services.ros2 import standin
+
+NOW = 1_800_000_000 * 10**9
+
+
+def cmd(linear: float) -> VelocityCommand:
+    return VelocityCommand(stamp_ns=7, seq=1, linear=linear, angular=0.0, reason="following")
+
+
+def test_gate_forwards_repeats_then_zeros_then_goes_quiet():
+    gate = CommandGate(rate_hz=20.0, silence_s=0.3, zero_hold_s=1.0)
+    assert gate.tick(0.0) is None and gate.stop() is None  # nothing before motion speaks
+    assert gate.on_motion(cmd(0.5), 10.0).linear == 0.5
+    assert gate.tick(10.01) is None                          # not due yet
+    assert gate.tick(10.06).linear == 0.5                    # heartbeat repeats a fresh command
+    assert gate.tick(10.31).linear == 0.0 and gate.in_silence
+    assert gate.tick(10.37).linear == 0.0
+    assert gate.tick(11.31) is None                          # after the hold: quiet
+    assert gate.silences == 1
+    gate.on_motion(cmd(0.2), 12.0)
+    assert not gate.in_silence
+    final = gate.stop()
+    assert (final.linear, final.angular, final.reason) == (0.0, 0.0, "stopped-stale")
+
+
+def test_stamp_guard():
+    guard = StampGuard(1.0, lambda: NOW)
+    assert guard.check(NOW - 10**8, "x") == NOW - 10**8
+    for stamp, kind in ((NOW - 2 * 10**9, "stale-stamp"), (NOW + 2 * 10**9, "stale-stamp"), (0, "stale-stamp"),
+                        (NOW - 10**8, "non-monotonic-stamp"), (NOW - 2 * 10**8, "non-monotonic-stamp")):
+        with pytest.raises(RosInputError) as error:
+            guard.check(stamp, "x")
+        assert error.value.kind == kind
+
+
+def assembler(**kw) -> FrameAssembler:  # noqa: ANN003
+    a = FrameAssembler(pair_tolerance_s=0.02, max_age_s=10.0, frame_id="cam", with_depth=kw.get("with_depth", True),
+                       compressed=False, clock_ns=lambda: NOW)
+    a.on_camera_info(standin.camera_info(NOW, 50, 50, 16, 12, 32, 24))
+    return a
+
+
+def colour(ns: int, value: int = 10):  # noqa: ANN201
+    return standin.image(ns, "rgb8", np.full((24, 32, 3), value, np.uint8))
+
+
+def depth(ns: int, value: int = 1000):  # noqa: ANN201
+    return standin.image(ns, "16UC1", np.full((24, 32), value, np.uint16))
+
+
+def test_pairs_by_nearest_stamp_and_drops_the_unpaired():
+    a = assembler()
+    t = NOW - 10**9
+    assert a.on_colour(colour(t, 1)) is None
+    assert a.on_colour(colour(t + 33_000_000, 2)) is None
+    frame = a.on_depth(depth(t + 30_000_000, 2000))            # nearer the second colour frame
+    assert frame is not None and frame.stamp_ns == t + 33_000_000 and frame.rgb[0, 0, 0] == 2
+    assert len(a.colour) == 0                                   # the first will never pair now
+    assert a.on_depth(depth(t + 100_000_000)) is None           # no colour near it
+    frame = a.on_colour(colour(t + 105_000_000, 3))
+    assert frame is not None and int(frame.depth[0, 0]) == 1000 and frame.seq == 2
+
+
+def test_no_frame_before_camera_info_and_colour_only_streams():
+    a = FrameAssembler(pair_tolerance_s=0.02, max_age_s=10.0, frame_id="cam", with_depth=False, compressed=False,
+                       clock_ns=lambda: NOW)
+    assert a.on_colour(colour(NOW - 10)) is None and a.waiting_for_info == 1
+    a.on_camera_info(standin.camera_info(NOW, 50, 50, 16, 12, 32, 24))
+    frame = a.on_colour(colour(NOW - 5))
+    assert frame is not None and frame.depth is None
+
+
+@pytest.mark.parametrize("bad, kind", [
+    (lambda: standin.image(NOW - 1, "yuv422", np.zeros((24, 32, 2), np.uint8)), "wrong-encoding"),
+    (lambda: standin.image(NOW - 1, "rgb8", np.zeros((12, 32, 3), np.uint8)), "size-mismatch"),
+])
+def test_bad_images(bad, kind):  # noqa: ANN001
+    a = assembler(with_depth=False)
+    with pytest.raises(RosInputError) as error:
+        a.on_colour(bad())
+    assert error.value.kind == kind
+
+
+def test_truncated_image_buffer_is_a_size_mismatch():
+    a = assembler(with_depth=False)
+    msg = colour(NOW - 1)
+    short = type(msg)(header=msg.header, height=msg.height, width=msg.width, encoding=msg.encoding,
+                      is_bigendian=0, step=msg.step, data=msg.data[:-5])
+    with pytest.raises(RosInputError) as error:
+        a.on_colour(short)
+    assert error.value.kind == "size-mismatch"
+
+
+def test_reject_tally_counts_and_logs_once_per_kind(caplog):
+    counters = Counters()
+    tally = RejectTally(counters)
+    for _ in range(3):
+        tally.reject("/odom", RosInputError("nan-pose", "x"))
+    tally.reject("/odom", RosInputError("garbage-cdr", "y"))
+    assert counters.rejected == tally.total == 4
+    assert tally.by_kind["nan-pose"] == 3
+    assert len([r for r in caplog.records if "nan-pose" in r.getMessage()]) == 1
+    assert tally.summary() == "rejected ROS input: garbage-cdr, nan-pose"
