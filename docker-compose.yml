@@ -3,6 +3,7 @@
 #   docker compose --profile sim up --build        # the whole system on the simulator
 #   docker compose --profile robot up -d           # the real robot (RealSense camera)
 #   HF_RECORDING=/data/walk.mcap docker compose --profile replay up
+#   HF_ROS2_ROUTER=tcp/<robot>:7447 docker compose --profile ros2 up -d   # a ROS 2 robot (docs/ros2.md)
 #
 # Compose profiles match the launcher profiles of deploy/profiles.yaml (`humanfollow up sim`
 # runs the same services with the same commands, without Docker); tests/deploy checks that.
@@ -92,7 +93,7 @@ services:
   tracker:
     <<: *humanfollow
     command: ["tracker"]
-    profiles: [sim, replay, robot]
+    profiles: [sim, replay, robot, ros2]
     healthcheck:
       <<: *healthcheck
       test: ["CMD", "python", "-m", "deploy.healthcheck", "tracker"]
@@ -100,7 +101,7 @@ services:
   reid:
     <<: *humanfollow
     command: ["reid"]
-    profiles: [sim, replay, robot]
+    profiles: [sim, replay, robot, ros2]
     healthcheck:
       <<: *healthcheck
       test: ["CMD", "python", "-m", "deploy.healthcheck", "reid"]
@@ -109,7 +110,7 @@ services:
     <<: *humanfollow
     command: ["motion"]
     restart: always              # the robot must not be left without its velocity controller
-    profiles: [sim, robot]
+    profiles: [sim, robot, ros2]
     healthcheck:
       <<: *healthcheck
       test: ["CMD", "python", "-m", "deploy.healthcheck", "motion"]
@@ -117,7 +118,7 @@ services:
   pose:
     <<: *humanfollow
     command: ["pose"]
-    profiles: [sim, replay, robot]
+    profiles: [sim, replay, robot, ros2]
     healthcheck:
       <<: *healthcheck
       test: ["CMD", "python", "-m", "deploy.healthcheck", "pose"]
@@ -133,10 +134,32 @@ services:
   monitor:
     <<: *humanfollow
     command: ["monitor"]
-    profiles: [sim, replay, robot]
+    profiles: [sim, replay, robot, ros2]
     healthcheck:
       <<: *healthcheck
       test: ["CMD", "python", "-m", "deploy.healthcheck", "monitor"]
+
+  # The bridge to a ROS 2 robot (docs/ros2.md). Its humanfollow side uses the router above; its
+  # ROS side joins the robot's own router (rmw_zenohd, or zenoh-bridge-ros2dds on a DDS robot),
+  # so this profile runs beside the robot (a laptop), not on it: the router above takes port 7447.
+  ros2:
+    <<: *humanfollow
+    command: ["ros2"]
+    restart: always              # the robot's cmd_vel must not stay without its bridge
+    profiles: [ros2]
+    environment:
+      HF_ZENOH_MODE: client
+      HF_ZENOH_CONNECT: tcp/router:7447
+      HF_ROBOT_ID: ${HF_ROBOT_ID:-robot1}
+      HF_LOG_LEVEL: ${HF_LOG_LEVEL:-INFO}
+      HF_ROS2_ROS_CONNECT: ${HF_ROS2_ROUTER:-tcp/host.docker.internal:7447}
+      HF_ROS2_WIRE: ${HF_ROS2_WIRE:-rmw_zenoh}
+      HF_ROS2_DOMAIN_ID: ${ROS_DOMAIN_ID:-0}
+    extra_hosts:
+      - host.docker.internal:host-gateway
+    healthcheck:
+      <<: *healthcheck
+      test: ["CMD", "python", "-m", "deploy.healthcheck", "ros2"]
 
 volumes:
   recordings: {}

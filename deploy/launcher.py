@@ -70,6 +70,9 @@ class LaunchSettings(BaseModel):
     service_config: Path | None = Field(
         None, description="Zenoh json5 file every service applies first (HF_ZENOH_CONFIG)")
     robot_id: str = Field("robot1", description="HF_ROBOT_ID given to every service")
+    connect: str | None = Field(
+        None, description="endpoint of the external router of a profile with router: external "
+                          "(default: tcp/127.0.0.1:<port>)")
     grace_s: float = Field(5.0, gt=0, description="SIGTERM-to-SIGKILL delay when stopping")
     router_timeout_s: float = Field(15.0, gt=0, description="how long to wait for the router port")
     ready_timeout_s: float = Field(
@@ -104,7 +107,7 @@ def port_is_free(host: str, port: int) -> bool:
 
 def bus_environment(settings: LaunchSettings) -> dict[str, str]:
     """The HF_* variables through which a service finds the router (see shared.settings)."""
-    endpoint = f"{settings.transport}/{router_host(settings)}:{settings.port}"
+    endpoint = settings.connect or f"{settings.transport}/{router_host(settings)}:{settings.port}"
     env = {"HF_ZENOH_MODE": "client", "HF_ZENOH_CONNECT": endpoint,
            "HF_ROBOT_ID": settings.robot_id}
     if settings.service_config is not None:
@@ -120,18 +123,40 @@ def router_process(settings: LaunchSettings) -> ProcessSpec:
 
 
 def plan(settings: LaunchSettings, profiles: ProfileFile) -> list[ProcessSpec]:
-    """Router first, then the profile's services in order."""
+    """Router first (unless the profile's router is external), then the profile's services in order."""
     profile = customise(get_profile(profiles, settings.profile), sets=settings.sets,
                         extras=settings.extras, skip=settings.skip)
     services = resolve(profile, python=sys.executable, params=settings.params,
                        bus_env=bus_environment(settings))
-    return [router_process(settings), *services]
+    return services if profile.router == "external" else [router_process(settings), *services]
+
+
+def _endpoint_address(endpoint: str) -> tuple[str, int]:
+    """``tcp/192.168.1.5:7447`` -> ("192.168.1.5", 7447); ``[::1]`` brackets dropped."""
+    address = endpoint.split("/", 1)[-1].split("#", 1)[0]
+    host, _, port = address.rpartition(":")
+    return host.strip("[]"), int(port)
+
+
+def _wait_external_router(settings: LaunchSettings) -> bool:
+    endpoint = bus_environment(settings)["HF_ZENOH_CONNECT"]
+    host, port = _endpoint_address(endpoint)
+    LOG.info("profile %s: joining the router at %s", settings.profile, endpoint)
+    if wait_for_port(host, port, settings.router_timeout_s):
+        return True
+    LOG.error("no router accepts connections at %s within %.0f s (on a ROS 2 robot: "
+              "ros2 run rmw_zenoh_cpp rmw_zenohd)", endpoint, settings.router_timeout_s)
+    return False
 
 
 def launch(settings: LaunchSettings, processes: Sequence[ProcessSpec], policy: RestartPolicy,
-           stop: threading.Event, output: Output) -> int:
-    """Start the router (first process), wait for its port, start the services, supervise."""
+           stop: threading.Event, output: Output, *, own_router: bool = True) -> int:
+    """Start the router (first process) and wait for its port, or wait for the external router's;
+    then start the services and supervise."""
     supervisor = Supervisor(processes, policy, output, grace_s=settings.grace_s)
+    if not own_router:
+        return _start_services(settings, supervisor, supervisor.children, stop) \
+            if _wait_external_router(settings) else 1
     router, *services = supervisor.children
     if not port_is_free(settings.bind, settings.port):
         LOG.error("port %d is already in use on %s: another router? choose one with --port",
@@ -146,6 +171,10 @@ def launch(settings: LaunchSettings, processes: Sequence[ProcessSpec], policy: R
                   settings.port, settings.router_timeout_s)
         supervisor.stop_all()
         return 1
+    return _start_services(settings, supervisor, services, stop)
+
+
+def _start_services(settings: LaunchSettings, supervisor: Supervisor, services: Sequence, stop: threading.Event) -> int:
     for child in services:
         if stop.is_set():
             break
@@ -190,6 +219,9 @@ def _add_up_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--service-config", type=Path, default=None, metavar="FILE",
                         help="Zenoh json5 file for every service (HF_ZENOH_CONFIG)")
     parser.add_argument("--robot-id", default="robot1", help="robot namespace (HF_ROBOT_ID)")
+    parser.add_argument("--connect", default=None, metavar="ENDPOINT",
+                        help="the router of a profile with router: external, e.g. the robot's rmw_zenohd "
+                             "(default tcp/127.0.0.1:<port>)")
     parser.add_argument("--grace", type=float, default=5.0, metavar="SECONDS",
                         help="SIGTERM-to-SIGKILL delay on stop (default 5)")
     parser.add_argument("--param", action="append", default=[], metavar="NAME=VALUE",
@@ -206,7 +238,7 @@ def settings_from_args(args: argparse.Namespace) -> LaunchSettings:
     return LaunchSettings(
         profile=args.profile, profiles_file=args.profiles, port=args.port, bind=args.bind,
         router_config=args.router_config, transport=args.transport,
-        service_config=args.service_config, robot_id=args.robot_id, grace_s=args.grace,
+        service_config=args.service_config, robot_id=args.robot_id, connect=args.connect, grace_s=args.grace,
         params=tuple(args.param), sets=tuple(args.sets), extras=tuple(args.extra),
         skip=tuple(args.skip))
 
@@ -217,7 +249,8 @@ def _run_up(args: argparse.Namespace, output: Output) -> int:
     processes = plan(settings, profiles)  # every error of the request surfaces before any start
     stop = threading.Event()
     _install_stop_handlers(stop)
-    return launch(settings, processes, profiles.restart, stop, output)
+    own_router = get_profile(profiles, settings.profile).router == "own"
+    return launch(settings, processes, profiles.restart, stop, output, own_router=own_router)
 
 
 def _run_show(args: argparse.Namespace, output: Output) -> int:

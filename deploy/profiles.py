@@ -81,6 +81,9 @@ class Profile(Frozen):
     """A named set of services started together."""
 
     description: str = Field(description="one line: what this profile runs")
+    router: Literal["own", "external"] = Field(
+        "own", description="own: the launcher starts deploy.router first; external: the services join a "
+                           "router that already runs (a ROS 2 robot's rmw_zenohd) at the launcher's --connect")
     params: dict[str, ParamSpec] = Field(default_factory=dict, description="launch-time values")
     services: dict[str, ServiceSpec] = Field(min_length=1, description="in start order")
 

@@ -67,3 +67,16 @@ profiles:
       monitor: {}
       camera:
         args: [--source, realsense]
+
+  ros2:
+    description: a ROS 2 robot over Zenoh - camera, odometry and SLAM pose from its topics, cmd_vel to its base
+    router: external           # join the robot's rmw_zenohd (--connect, default tcp/127.0.0.1:7447)
+    services:
+      tracker: {}
+      reid: {}
+      motion:
+        restart: always        # the robot must never be left without its velocity controller
+      pose: {}
+      monitor: {}
+      ros2:
+        restart: always        # the bridge to the robot (docs/ros2.md); its frames start the pipeline

@@ -38,7 +38,9 @@ def build_parser() -> argparse.ArgumentParser:
     for name, field in Ros2Settings.model_fields.items():
         env = ENV_PREFIX + name.upper()
         help_text = f"{field.description} (default {field.default!r}) [{env}]"
-        if field.annotation is bool:
+        if field.annotation == tuple[str, ...]:
+            group.add_argument(_flag(name), nargs="*", metavar="ENDPOINT", help=help_text)
+        elif field.annotation is bool:
             group.add_argument(_flag(name), action=argparse.BooleanOptionalAction, default=None, help=help_text)
         elif typing.get_origin(field.annotation) is typing.Literal:
             group.add_argument(_flag(name), choices=typing.get_args(field.annotation), help=help_text)
@@ -54,16 +56,24 @@ def ros2_settings_from_args(args: argparse.Namespace, env: Mapping[str, str] | N
     for name, field in Ros2Settings.model_fields.items():
         flag = getattr(args, name)
         if flag is not None:
-            values[name] = flag
+            values[name] = tuple(flag) if isinstance(flag, list) else flag
         elif ENV_PREFIX + name.upper() in env:
             raw = env[ENV_PREFIX + name.upper()]
-            values[name] = raw.strip().lower() in TRUE if field.annotation is bool else raw
+            if field.annotation is bool:
+                values[name] = raw.strip().lower() in TRUE
+            elif field.annotation == tuple[str, ...]:
+                values[name] = tuple(part.strip() for part in raw.split(",") if part.strip())
+            else:
+                values[name] = raw
     return Ros2Settings.model_validate(values)
 
 
-def ros_session_config(bus: BusSettings) -> zenoh.Config:
-    """The ROS side's own session: the bus's mode and endpoints, without listening (the bus
-    session already does, on the same endpoints)."""
+def ros_session_config(bus: BusSettings, settings: Ros2Settings) -> zenoh.Config:
+    """The ROS side's own session: a client of ``ros_connect`` when given (the robot's router,
+    the humanfollow bus elsewhere), else the bus's mode and endpoints without listening (the bus
+    session already listens on them)."""
+    if settings.ros_connect:
+        return zenoh_config(BusSettings(mode="client", connect=settings.ros_connect))
     return zenoh_config(bus.model_copy(update={"listen": ()}))
 
 
@@ -73,7 +83,7 @@ def main(argv: list[str] | None = None) -> int:
     bus_settings = bus_settings_from_args(args)
     with ServiceRuntime("ros2", bus_settings) as rt:
         rejects = RejectTally()
-        session = zenoh.open(ros_session_config(bus_settings))
+        session = zenoh.open(ros_session_config(bus_settings, settings))
         try:
             with RosWire(session, settings, rejects) as wire:
                 bridge = Ros2Bridge(settings, wire, rt.bus, rejects, rt.counters)

@@ -27,6 +27,9 @@ class Ros2Settings(BaseModel):
                        "liveliness tokens; bridge: zenoh-bridge-ros2dds (the topic as the key, CDR only)")
     distro: Distro = Field(default="jazzy", description="jazzy: RIHS01 type hashes; humble: "
                            "TypeHashNotSupported in the key")
+    ros_connect: tuple[str, ...] = Field(default=(), description="the robot's Zenoh router for the ROS side "
+                                         "(rmw_zenohd, zenoh-bridge-ros2dds), comma separated; default: the bus's "
+                                         "--connect (humanfollow joins the robot's router)")
     domain_id: int = Field(default=0, ge=0, le=232, description="ROS_DOMAIN_ID (rmw_zenoh keys and tokens)")
     namespace: str = Field(default="", description="ROS namespace of the robot, e.g. /robot1 (relative "
                            "topics are resolved against it)")

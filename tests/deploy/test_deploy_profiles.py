@@ -21,7 +21,7 @@ BUS = {"HF_ZENOH_MODE": "client", "HF_ZENOH_CONNECT": "tcp/127.0.0.1:7447"}
 
 def test_shipped_profiles_have_the_documented_services() -> None:
     profiles = load_profiles(DEFAULT_PROFILES)
-    assert list(profiles.profiles) == ["sim", "replay", "robot"]
+    assert list(profiles.profiles) == ["sim", "replay", "robot", "ros2"]
     sim = get_profile(profiles, "sim")
     assert set(sim.services) >= {"sim", "tracker", "reid", "motion", "pose", "recorder"}
     assert sim.services["sim"].args == ("--scenario", "short_disappearance", "--realtime")
@@ -31,7 +31,10 @@ def test_shipped_profiles_have_the_documented_services() -> None:
     robot = get_profile(profiles, "robot")
     assert set(robot.services) >= {"camera", "tracker", "reid", "motion", "pose"}
     assert robot.services["camera"].args == ("--source", "realsense")
-    for profile, source in ((sim, "sim"), (replay, "replay"), (robot, "camera")):
+    ros2 = get_profile(profiles, "ros2")
+    assert set(ros2.services) == {"ros2", "tracker", "reid", "motion", "pose", "monitor"}
+    assert ros2.router == "external" and sim.router == replay.router == robot.router == "own"
+    for profile, source in ((sim, "sim"), (replay, "replay"), (robot, "camera"), (ros2, "ros2")):
         # the frame source starts last, once everything that consumes its frames is up
         assert list(profile.services)[-1] == source
     assert sim.services["sim"].ends_launch and replay.services["replay"].ends_launch
@@ -130,3 +133,14 @@ def test_service_without_bus_gets_only_its_own_environment(tmp_path: Path) -> No
     tool, monitor = resolve(get_profile(load_profiles(path), "t"), python="py", bus_env=BUS)
     assert tool.env == {"A": "1"} and tool.argv == ("py", "-m", "deploy.router")
     assert monitor.env == BUS and monitor.argv == ("py", "-m", "services.monitor")
+
+
+def test_a_profile_with_an_external_router_starts_no_router(tmp_path) -> None:  # noqa: ANN001
+    from deploy.launcher import LaunchSettings, bus_environment, plan
+    profiles = load_profiles(DEFAULT_PROFILES)
+    settings = LaunchSettings(profile="ros2", connect="tcp/127.0.0.1:7500")
+    processes = plan(settings, profiles)
+    assert [p.name for p in processes] == list(get_profile(profiles, "ros2").services)
+    assert all(p.env["HF_ZENOH_CONNECT"] == "tcp/127.0.0.1:7500" for p in processes)
+    assert bus_environment(LaunchSettings(profile="ros2"))["HF_ZENOH_CONNECT"] == "tcp/127.0.0.1:7447"
+    assert plan(LaunchSettings(profile="sim"), profiles)[0].name == "router"
