@@ -176,3 +176,9 @@ def odometry(ns: int, x: float, y: float, yaw: float):  # noqa: ANN201
         header=header(ns, "odom"), child_frame_id="base_link",
         pose=t["geometry_msgs/msg/PoseWithCovariance"](pose=pose, covariance=np.eye(6).ravel() * 0.01),
         twist=t["geometry_msgs/msg/TwistWithCovariance"](twist=twist, covariance=np.zeros(36)))
+
+
+def slam_pose(ns: int, x: float, y: float, yaw: float):  # noqa: ANN201
+    """``PoseWithCovarianceStamped`` in ``map``, as slam_toolbox publishes on ``pose``."""
+    odom = odometry(ns, x, y, yaw)
+    return STORE.types["geometry_msgs/msg/PoseWithCovarianceStamped"](header=header(ns, "map"), pose=odom.pose)
