@@ -39,7 +39,8 @@ class StampGuard:
     def check(self, stamp_ns: int, what: str) -> int:
         age = self.clock_ns() - stamp_ns
         if stamp_ns <= 0 or abs(age) > self.max_age_ns:
-            raise RosInputError("stale-stamp", f"{what} stamp {stamp_ns} is {age / 1e9:+.3f} s from now")
+            when = f"{age / 1e9:.3f} s old" if age >= 0 else f"{-age / 1e9:.3f} s ahead of this host's clock"
+            raise RosInputError("stale-stamp", f"{what} stamp {stamp_ns} is {when}")
         if self.last_ns is not None and stamp_ns <= self.last_ns:
             raise RosInputError("non-monotonic-stamp",
                                 f"{what} stamp {stamp_ns} is not after the previous {self.last_ns}")

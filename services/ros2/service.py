@@ -29,7 +29,7 @@ from services.ros2.frames import FrameAssembler, StampGuard
 from services.ros2.rejects import RejectTally, RosInputError
 from services.ros2.settings import Ros2Settings
 from services.ros2.wire import RosWire
-from shared.bus import ZenohBus
+from shared.bus import LINGER_S, ZenohBus
 from shared.membus import MemoryBus
 from shared.runtime import Counters
 from shared.schemas import Health, RobotPose, TargetPose, VelocityCommand
@@ -180,7 +180,7 @@ class Ros2Bridge:
             while not stopping.is_set():
                 self._wake.wait(self.heartbeat())
                 self._wake.clear()
-                if on_state is not None:
+                if on_state is not None and not stopping.is_set():
                     silent = self.gate.in_silence
                     detail = "; ".join(part for part in (
                         "motion is silent: sent zeros" if silent else "", self.rejects.summary()) if part)
@@ -190,3 +190,5 @@ class Ros2Bridge:
             if final is not None:
                 self.send_command(final)
                 log.info("ros2: stopping, sent a zero on %s", self.cmd_vel.key)
+        if final is not None:
+            time.sleep(LINGER_S)  # undeclaring right after a put can lose it: the zero must get out
