@@ -12,9 +12,11 @@ motion (or the camera's consumer) and the robot, so one CLOCK_MONOTONIC times bo
   ``Image`` (CDR serialised beforehand, as a driver does) -> the ``RGBDFrame`` decoded on
   ``camera/frame``; timed from the start of the colour put (the frame cannot exist earlier).
 
-Each path is compared with the same message going one hop directly (humanfollow publisher to
-humanfollow subscriber through the same router): *added* is the difference of the medians, the
-cost of going through the bridge instead of talking to the base directly. The bridge's own work
+*Added* is the difference of the medians with the path that exists without the bridge: for
+cmd_vel, the same command one hop (humanfollow publisher to subscriber through the same router,
+as if motion spoke to the base directly); for a frame, the colour ``Image`` reaching a plain
+subscriber beside the bridge (what any ROS consumer of the camera gets). The RGBDFrame one hop on
+the humanfollow bus (shared memory) is printed for comparison. The bridge's own work
 per message (map + serialise a Twist; deserialise, convert and build one RGBDFrame) is timed in
 this process too.
 """
@@ -157,10 +159,18 @@ def bench_commands(bus: ZenohBus, direct: ZenohBus, robot: RobotSide, count: int
     return through, straight
 
 
-def bench_frames(bus: ZenohBus, robot: RobotSide, count: int, rate: float) -> list[float]:
+def bench_frames(bus: ZenohBus, robot: RobotSide, count: int, rate: float) -> tuple[list[float], list[float]]:
+    """(through the bridge, the colour Image one hop to a plain subscriber beside it)."""
     s = robot.settings
     arrivals: dict[int, float] = {}
+    ros_arrivals: dict[int, float] = {}
     lock = threading.Lock()
+
+    def on_image(sample: zenoh.Sample) -> None:
+        arrived = time.monotonic()
+        msg = cdr.deserialize(sample.payload.to_bytes(), cdr.IMAGE)
+        with lock:
+            ros_arrivals.setdefault(mapping.ns_of(msg.header.stamp), arrived)
 
     def on_frame(key: str, payload: bytes, kind: str | None) -> None:
         arrived = time.monotonic()
@@ -171,6 +181,7 @@ def bench_frames(bus: ZenohBus, robot: RobotSide, count: int, rate: float) -> li
     info_pub = robot.publisher(s.camera_info_topic, cdr.CAMERA_INFO)
     depth_pub = robot.publisher(s.depth_topic, cdr.IMAGE)
     colour_pub = robot.publisher(s.colour_topic, cdr.IMAGE)
+    ros_consumer = robot.session.declare_subscriber(robot._key(s.colour_topic, cdr.IMAGE, subscribe=True), on_image)
     with bus.subscribe_raw(bus.keys.frames.key, on_frame):
         deadline = time.monotonic() + 10.0
         while not colour_pub.matching_status.matching and time.monotonic() < deadline:
@@ -189,9 +200,11 @@ def bench_frames(bus: ZenohBus, robot: RobotSide, count: int, rate: float) -> li
             robot.put(colour_pub, colour_cdr)
             time.sleep(1.0 / rate)
         time.sleep(0.5)
+    ros_consumer.undeclare()
     with lock:
         through = [1e3 * (arrivals[stamp] - start) for stamp, start in sent.items() if stamp in arrivals]
-    return through
+        plain = [1e3 * (ros_arrivals[stamp] - start) for stamp, start in sent.items() if stamp in ros_arrivals]
+    return through, plain
 
 
 def bench_direct_frames(bus: ZenohBus, direct: ZenohBus, count: int, rate: float) -> list[float]:
@@ -268,7 +281,7 @@ def main(argv: list[str] | None = None) -> int:
         with ZenohBus(client) as bus, ZenohBus(client) as direct:
             time.sleep(4.0)  # the bridge is up and subscribed
             cmd_through, cmd_direct = bench_commands(bus, direct, robot, args.commands, args.command_rate)
-            frame_through = bench_frames(bus, robot, args.frames, args.frame_rate)
+            frame_through, frame_plain = bench_frames(bus, robot, args.frames, args.frame_rate)
             frame_direct = bench_direct_frames(bus, direct, args.frames, args.frame_rate)
         robot.close()
     finally:
@@ -283,13 +296,15 @@ def main(argv: list[str] | None = None) -> int:
     print(row("cmd_vel: VelocityCommand put -> Twist received, through the bridge", cmd_through))
     print(row("cmd_vel: the same command one hop, no bridge", cmd_direct))
     print(row("frame: colour Image put -> RGBDFrame decoded, through the bridge", frame_through))
-    print(row("frame: an RGBDFrame one hop, no bridge", frame_direct))
+    print(row("frame: the colour Image one hop to a plain ROS-side subscriber (deserialised)", frame_plain))
+    print(row("frame: an RGBDFrame one hop on the humanfollow bus, no bridge", frame_direct))
     print(row("bridge work: map + serialise one Twist", twist_work))
     print(row("bridge work: deserialise + convert + build one 640x480 RGBDFrame", frame_work))
     added_cmd = statistics.median(cmd_through) - statistics.median(cmd_direct)
-    added_frame = statistics.median(frame_through) - statistics.median(frame_direct)
-    print(f"\nadded by the bridge (median through - median direct): cmd_vel {added_cmd:.3f} ms (goal <= 1), "
-          f"frame {added_frame:.3f} ms (goal <= 3)")
+    added_frame = statistics.median(frame_through) - statistics.median(frame_plain)
+    print(f"\nadded by the bridge, median through it minus median without it: cmd_vel {added_cmd:.3f} ms "
+          f"(vs motion's command one hop; goal <= 1), frame {added_frame:.3f} ms (vs the robot's Image reaching "
+          f"any subscriber; goal <= 3)")
     lost = args.commands - len(cmd_through), args.frames - len(frame_through)
     print(f"not received: {lost[0]} commands, {lost[1]} frames")
     return 0
