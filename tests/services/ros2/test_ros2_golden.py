@@ -253,3 +253,35 @@ def test_image_bytes_to_rgbd_frame():
     np.testing.assert_array_equal(frame.rgb, rgb[:, :, ::-1])
     np.testing.assert_array_equal(frame.depth, depth)
     assert (frame.intrinsics.fx, frame.intrinsics.fy, frame.intrinsics.cx, frame.intrinsics.cy) == (10, 11, 1.5, 1)
+
+
+def test_humble_serialises_the_same_bytes():
+    _, msg = mapping.twist(command(0.5, -0.25), stamped=False, frame_id="base_link", stamp_ns=STAMP_NS,
+                           distro="humble")
+    assert cdr.serialize(msg, cdr.TWIST, "humble") == HEADER + struct.pack("<6d", 0.5, 0.0, 0.0, 0.0, 0.0, -0.25)
+
+
+def test_compressed_colour_and_32fc1_depth_bytes():
+    import cv2
+    rgb = np.zeros((4, 6, 3), np.uint8)
+    rgb[:, :3] = (200, 30, 10)
+    ok, png = cv2.imencode(".png", cv2.cvtColor(rgb, cv2.COLOR_RGB2BGR))
+    assert ok
+    body = pad(ros_header(STAMP_NS, "camera"), 4) + cdr_string("png")
+    body = pad(body, 4) + struct.pack("<I", png.size) + png.tobytes()
+    compressed = cdr.deserialize(HEADER + body, cdr.COMPRESSED_IMAGE)
+    metres = np.full((4, 6), 1.25, "<f4")
+    metres[0, 0] = np.nan
+    depth_msg = cdr.deserialize(image_bytes(STAMP_NS, "32FC1", metres), cdr.IMAGE)
+    assembler = FrameAssembler(pair_tolerance_s=0.02, max_age_s=1e12, frame_id="camera", with_depth=True,
+                               compressed=True, clock_ns=lambda: STAMP_NS)
+    info = cdr.types()[cdr.CAMERA_INFO](
+        header=mapping.header(STAMP_NS, "camera"), height=4, width=6, distortion_model="plumb_bob",
+        d=np.zeros(5), k=np.array([5.0, 0, 3, 0, 5.0, 2, 0, 0, 1]), r=np.eye(3).ravel(), p=np.zeros(12),
+        binning_x=0, binning_y=0, roi=cdr.types()["sensor_msgs/msg/RegionOfInterest"](
+            x_offset=0, y_offset=0, height=0, width=0, do_rectify=False))
+    assembler.on_camera_info(info)
+    assembler.on_colour(compressed)
+    frame = assembler.on_depth(depth_msg)
+    np.testing.assert_array_equal(frame.rgb, rgb)
+    assert int(frame.depth[0, 0]) == 0 and int(frame.depth[1, 1]) == 1250
