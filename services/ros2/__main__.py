@@ -83,7 +83,12 @@ def main(argv: list[str] | None = None) -> int:
     bus_settings = bus_settings_from_args(args)
     with ServiceRuntime("ros2", bus_settings) as rt:
         rejects = RejectTally()
-        session = zenoh.open(ros_session_config(bus_settings, settings))
+        try:
+            session = zenoh.open(ros_session_config(bus_settings, settings))
+        except zenoh.ZError as error:
+            where = settings.ros_connect or bus_settings.connect
+            raise SystemExit(f"ros2: cannot open the ROS side's Zenoh session (connect {list(where)}): {error}") \
+                from None
         try:
             with RosWire(session, settings, rejects) as wire:
                 bridge = Ros2Bridge(settings, wire, rt.bus, rejects, rt.counters)
