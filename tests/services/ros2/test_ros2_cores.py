@@ -113,3 +113,18 @@ def test_reject_tally_counts_and_logs_once_per_kind(caplog):
     assert tally.by_kind["nan-pose"] == 3
     assert len([r for r in caplog.records if "nan-pose" in r.getMessage()]) == 1
     assert tally.summary() == "rejected ROS input: garbage-cdr, nan-pose"
+
+
+def test_settings_from_flags_then_environment_then_defaults():
+    from services.ros2.__main__ import build_parser, ros2_settings_from_args
+    args = build_parser().parse_args(["--wire", "bridge", "--cmd-vel-stamped", "--ros-connect", "tcp/10.0.0.2:7447"])
+    env = {"HF_ROS2_WIRE": "rmw_zenoh", "HF_ROS2_DOMAIN_ID": "7", "HF_ROS2_NAMESPACE": "/robot1",
+           "HF_ROS2_COLOUR_COMPRESSED": "yes"}
+    settings = ros2_settings_from_args(args, env)
+    assert (settings.wire, settings.cmd_vel_stamped, settings.ros_connect) == ("bridge", True, ("tcp/10.0.0.2:7447",))
+    assert (settings.domain_id, settings.namespace, settings.colour_compressed) == (7, "/robot1", True)
+    defaults = ros2_settings_from_args(build_parser().parse_args([]), {})
+    assert (defaults.base_frame, defaults.odom_frame, defaults.map_frame) == ("base_link", "odom", "map")
+    assert (defaults.cmd_vel_topic, defaults.target_pose_topic, defaults.qos_depth) == ("cmd_vel", "dynamic_pose", 10)
+    with pytest.raises(ValueError):
+        ros2_settings_from_args(build_parser().parse_args([]), {"HF_ROS2_DOMAIN_ID": "300"})
