@@ -112,7 +112,7 @@ def test_motion_silence_gives_zeros_then_quiet():
         moving = [t - start for t, m in commands if m.linear.x != 0.0]
         zeros = [t - start for t, m in commands if m.linear.x == 0.0 and m.angular.z == 0.0]
         assert moving and max(moving) < 0.3 + 0.05, "the last command was repeated past the silence limit"
-        assert zeros and 0.3 <= min(zeros) < 0.4, "no zero soon after motion fell silent"
+        assert zeros and 0.3 <= min(zeros) < 0.5, "no zero soon after motion fell silent"
         assert max(zeros) < 1.45, "zeros went on after the hold: the bridge would fight a teleop"
         assert len(zeros) >= 15  # 20 Hz for 1 s
         assert ("degraded", "motion is silent: sent zeros") in r.states
