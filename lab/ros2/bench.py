@@ -39,7 +39,7 @@ from services.ros2.frames import FrameAssembler
 from services.ros2.settings import Ros2Settings
 from shared.bus import ZenohBus
 from shared.codec import decode
-from shared.schemas import CameraIntrinsics, RGBDFrame, VelocityCommand
+from shared.schemas import CameraIntrinsics, Health, RGBDFrame, VelocityCommand
 from shared.settings import BusSettings, free_tcp_port
 
 VGA = CameraIntrinsics(fx=575.0, fy=575.0, cx=319.5, cy=239.5, width=640, height=480)
@@ -87,7 +87,8 @@ class RobotSide:
     def publisher(self, topic: str, msgtype: str) -> zenoh.Publisher:
         key = self._key(topic, msgtype)
         if key not in self._publishers:
-            self._publishers[key] = self.session.declare_publisher(key, express=True)
+            self._publishers[key] = self.session.declare_publisher(  # reliable, as a RELIABLE ROS publisher
+                key, express=True, congestion_control=zenoh.CongestionControl.BLOCK)
         return self._publishers[key]
 
     def put(self, publisher: zenoh.Publisher, payload: bytes) -> None:
@@ -279,10 +280,14 @@ def main(argv: list[str] | None = None) -> int:
         client = BusSettings(mode="client", connect=(endpoint,), robot_id=robot_id)
         robot = RobotSide(endpoint, settings)
         with ZenohBus(client) as bus, ZenohBus(client) as direct:
+            health: list[Health] = []
+            watch = bus.subscribe(bus.keys.health("ros2"), health.append)
             time.sleep(4.0)  # the bridge is up and subscribed
             cmd_through, cmd_direct = bench_commands(bus, direct, robot, args.commands, args.command_rate)
             frame_through, frame_plain = bench_frames(bus, robot, args.frames, args.frame_rate)
             frame_direct = bench_direct_frames(bus, direct, args.frames, args.frame_rate)
+            time.sleep(1.2)
+            watch.close()
         robot.close()
     finally:
         if bridge is not None:
@@ -307,6 +312,10 @@ def main(argv: list[str] | None = None) -> int:
           f"any subscriber; goal <= 3)")
     lost = args.commands - len(cmd_through), args.frames - len(frame_through)
     print(f"not received: {lost[0]} commands, {lost[1]} frames")
+    if health:
+        h = health[-1]
+        print(f"the bridge's last Health: in={h.frames_in} out={h.frames_out} dropped={h.dropped} "
+              f"rejected={h.rejected} {h.detail}")
     return 0
 
 
