@@ -39,7 +39,7 @@ import threading
 from collections.abc import Callable, Sequence
 from pathlib import Path
 from types import FrameType
-from typing import Literal
+from typing import Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
@@ -83,6 +83,9 @@ class LaunchSettings(BaseModel):
     service_config: Path | None = Field(
         None, description="Zenoh json5 file every service applies first (HF_ZENOH_CONFIG)")
     robot_id: str = Field("robot1", description="HF_ROBOT_ID given to every service")
+    connect: str | None = Field(
+        None, description="endpoint of the external router of a profile with router: external "
+                          "(default: tcp/127.0.0.1:<port>)")
     grace_s: float = Field(5.0, gt=0, description="SIGTERM-to-SIGKILL delay when stopping")
     router_timeout_s: float = Field(15.0, gt=0, description="how long to wait for the router port")
     ready_timeout_s: float = Field(
@@ -160,7 +163,7 @@ def router_endpoint(settings: LaunchSettings) -> str:
 
 def bus_environment(settings: LaunchSettings, service: str | None = None) -> dict[str, str]:
     """The HF_* variables through which a service finds the router (see shared.settings)."""
-    env = {"HF_ZENOH_MODE": "client", "HF_ZENOH_CONNECT": router_endpoint(settings),
+    env = {"HF_ZENOH_MODE": "client", "HF_ZENOH_CONNECT": settings.connect or router_endpoint(settings),
            "HF_ROBOT_ID": settings.robot_id}
     config = settings.service_file(service) if service is not None else settings.service_config
     if config is not None:
@@ -178,12 +181,12 @@ def router_process(settings: LaunchSettings) -> ProcessSpec:
 def readiness_bus(settings: LaunchSettings) -> BusSettings:
     """The launcher's own short session (who is alive): the monitor's credential when secure."""
     config = settings.service_file(READINESS_ROLE) if settings.secure is not None else settings.service_config
-    return BusSettings(mode="client", robot_id=settings.robot_id, connect=(router_endpoint(settings),),
-                       zenoh_config=config)
+    connect = settings.connect or router_endpoint(settings)
+    return BusSettings(mode="client", robot_id=settings.robot_id, connect=(connect,), zenoh_config=config)
 
 
 def plan(settings: LaunchSettings, profiles: ProfileFile) -> list[ProcessSpec]:
-    """Router first, then the profile's services in order."""
+    """Router first (unless the profile's router is external), then the profile's services in order."""
     profile = customise(get_profile(profiles, settings.profile), sets=settings.sets,
                         extras=settings.extras, skip=settings.skip)
     services = resolve(profile, python=sys.executable, params=settings.params,
@@ -191,14 +194,36 @@ def plan(settings: LaunchSettings, profiles: ProfileFile) -> list[ProcessSpec]:
     if settings.secure is not None:  # each service with its own credential, nobody else's
         services = [spec.model_copy(update={"env": {**spec.env, **bus_environment(settings, spec.name)}})
                     if spec.env.get("HF_ZENOH_CONNECT") else spec for spec in services]
-    return [router_process(settings), *services]
+    return services if profile.router == "external" else [router_process(settings), *services]
+
+
+def _endpoint_address(endpoint: str) -> tuple[str, int]:
+    """``tcp/192.168.1.5:7447`` -> ("192.168.1.5", 7447); ``[::1]`` brackets dropped."""
+    address = endpoint.split("/", 1)[-1].split("#", 1)[0]
+    host, _, port = address.rpartition(":")
+    return host.strip("[]"), int(port)
+
+
+def _wait_external_router(settings: LaunchSettings) -> bool:
+    endpoint = bus_environment(settings)["HF_ZENOH_CONNECT"]
+    host, port = _endpoint_address(endpoint)
+    LOG.info("profile %s: joining the router at %s", settings.profile, endpoint)
+    if wait_for_port(host, port, settings.router_timeout_s):
+        return True
+    LOG.error("no router accepts connections at %s within %.0f s (on a ROS 2 robot: "
+              "ros2 run rmw_zenoh_cpp rmw_zenohd)", endpoint, settings.router_timeout_s)
+    return False
 
 
 def launch(settings: LaunchSettings, processes: Sequence[ProcessSpec], policy: RestartPolicy,
-           stop: threading.Event, output: Output) -> int:
-    """Start the router (first process), wait for its port, start the services, supervise."""
+           stop: threading.Event, output: Output, *, own_router: bool = True) -> int:
+    """Start the router (first process) and wait for its port, or wait for the external router's;
+    then start the services and supervise."""
     watchdog = Watchdog(settings.watchdog_settings) if settings.watchdog else None
     supervisor = Supervisor(processes, policy, output, grace_s=settings.grace_s, watchdog=watchdog)
+    if not own_router:
+        return _start_services(settings, supervisor, supervisor.children, stop, watchdog) \
+            if _wait_external_router(settings) else 1
     router, *services = supervisor.children
     if not port_is_free(settings.bind, settings.port):
         LOG.error("port %d is already in use on %s: another router? choose one with --port",
@@ -213,6 +238,11 @@ def launch(settings: LaunchSettings, processes: Sequence[ProcessSpec], policy: R
                   settings.port, settings.router_timeout_s)
         supervisor.stop_all()
         return 1
+    return _start_services(settings, supervisor, services, stop, watchdog)
+
+
+def _start_services(settings: LaunchSettings, supervisor: Supervisor, services: Sequence[Any],
+                    stop: threading.Event, watchdog: Watchdog | None) -> int:
     bus = readiness_bus(settings)
     with health_feed(bus, watchdog) if watchdog is not None else contextlib.nullcontext():
         for child in services:
@@ -258,6 +288,9 @@ def _add_up_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--service-config", type=Path, default=None, metavar="FILE",
                         help="Zenoh json5 file for every service (HF_ZENOH_CONFIG)")
     parser.add_argument("--robot-id", default="robot1", help="robot namespace (HF_ROBOT_ID)")
+    parser.add_argument("--connect", default=None, metavar="ENDPOINT",
+                        help="the router of a profile with router: external, e.g. the robot's rmw_zenohd "
+                             "(default tcp/127.0.0.1:<port>)")
     parser.add_argument("--grace", type=float, default=5.0, metavar="SECONDS",
                         help="SIGTERM-to-SIGKILL delay on stop (default 5)")
     parser.add_argument("--param", action="append", default=[], metavar="NAME=VALUE",
@@ -282,7 +315,7 @@ def settings_from_args(args: argparse.Namespace) -> LaunchSettings:
     return LaunchSettings(
         profile=args.profile, profiles_file=args.profiles, port=args.port, bind=args.bind,
         router_config=args.router_config, transport=args.transport,
-        service_config=args.service_config, robot_id=args.robot_id, grace_s=args.grace,
+        service_config=args.service_config, robot_id=args.robot_id, connect=args.connect, grace_s=args.grace,
         params=tuple(args.param), sets=tuple(args.sets), extras=tuple(args.extra),
         skip=tuple(args.skip), watchdog=args.watchdog, secure=args.secure,
         watchdog_settings=WatchdogSettings(health_timeout_s=args.health_timeout, stall_s=args.stall_after))
@@ -294,7 +327,8 @@ def _run_up(args: argparse.Namespace, output: Output) -> int:
     processes = plan(settings, profiles)  # every error of the request surfaces before any start
     stop = threading.Event()
     _install_stop_handlers(stop)
-    return launch(settings, processes, profiles.restart, stop, output)
+    own_router = get_profile(profiles, settings.profile).router == "own"
+    return launch(settings, processes, profiles.restart, stop, output, own_router=own_router)
 
 
 def _run_show(args: argparse.Namespace, output: Output) -> int:
