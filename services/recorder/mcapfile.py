@@ -1,45 +1,50 @@
-"""Recording files: an MCAP writer that survives SIGKILL, with rotation, and a tolerant reader.
+"""Recording files: MCAP writers that survive SIGKILL, with rotation (the reader is ``mcapread``).
 
-Layout of a recording (one MCAP file, or several with rotation):
-- channel topic = the bus key the message arrived on, message encoding ``msgpack``;
-- schema name = the message's ``type`` (``shared.codec.peek_type``), schema encoding
-  ``jsonschema`` with the pydantic model's JSON schema (empty name/schema for undecodable data);
-- message data = the payload bytes exactly as published, log_time = receive time (ns, wall
-  clock), publish_time = the message's ``stamp_ns``, sequence = receive order in the file.
+Two layouts (``WriterSettings.codec``):
 
-Crash safety: chunks are small and the writer finishes the open chunk and flushes it to the OS
-at least every ``flush_interval_s`` (``tick``), so a killed recorder leaves at most a torn last
-chunk; ``RecordingReader`` scans record by record, verifies chunk CRCs, skips a damaged chunk
-and stops at a torn tail, reporting each problem in ``damage`` after the readable messages.
+- ``foxglove`` (default): the well-known schemas, so Foxglove, rerun and any MCAP tool show a
+  recording (``services.recorder.foxglove_codec``: JSON messages with their JSON schema, JPEG or
+  raw colour, lossless 16UC1 depth, camera calibration; ``foxglove_view``: box annotations,
+  poses, transforms, routes). Written with foxglove-sdk's MCAP writer, zstd chunks; each depth
+  image gets a chunk of its own, so damage to one loses that frame only. Every message reads
+  back exactly, except colour when it is JPEG.
+- ``raw``: channel topic = the bus key, message encoding ``humanfollow-codec-N``, data = the
+  payload bytes exactly as published (byte-exact replays and tests).
+
+Both: log_time = receive time (ns), the message's ``stamp_ns`` as the capture stamp. Crash
+safety: the writer finishes the open chunk and flushes it to the OS at least every
+``flush_interval_s`` (``tick``), so a killed recorder leaves at most a torn last chunk.
 """
 
 from __future__ import annotations
 
 import json
-import struct
+import logging
+import os
 import time
-from collections.abc import Iterator
-from dataclasses import dataclass
-from io import BytesIO
 from pathlib import Path
-from typing import BinaryIO, Literal
+from typing import BinaryIO, Literal, Protocol
 
-from mcap.data_stream import ReadDataStream
-from mcap.exceptions import McapError
-from mcap.opcode import Opcode
-from mcap.records import Channel, Chunk, Message, Schema
-from mcap.stream_reader import CRCValidationError, breakup_chunk
+import foxglove
+from foxglove.mcap import MCAPCompression, MCAPWriteOptions
 from mcap.writer import CompressionType, Writer
 from pydantic import BaseModel, ConfigDict, Field
 
-from shared.codec import CODEC_VERSION, MESSAGE_TYPES
+from services.recorder import foxglove_codec as fx
+from services.recorder.foxglove_view import FoxgloveView
+from services.recorder.mcapread import MAGIC, RAW_ENCODING, Damage, RecordedMessage, RecordingReader
+from shared.codec import MESSAGE_TYPES, DecodeError, decode
+from shared.schemas import Message
 
-MAGIC = b"\x89MCAP0\r\n"
-MESSAGE_ENCODING = f"humanfollow-codec-{CODEC_VERSION}"
-"""Payloads are the bus's own envelope (shared.codec: a msgpack header, then array segments)."""
+__all__ = ["MAGIC", "MESSAGE_ENCODING", "Damage", "RecordedMessage", "RecordingReader", "RecordingWriter",
+           "WriterSettings", "rotated_path"]
+log = logging.getLogger("humanfollow.recorder")
+
+MESSAGE_ENCODING = RAW_ENCODING
 SCHEMA_ENCODING = "jsonschema"
 PROFILE = "humanfollow"
-_COMPRESSION = {"none": CompressionType.NONE, "zstd": CompressionType.ZSTD, "lz4": CompressionType.LZ4}
+_RAW_COMPRESSION = {"none": CompressionType.NONE, "zstd": CompressionType.ZSTD, "lz4": CompressionType.LZ4}
+_FOXGLOVE_COMPRESSION = {"none": None, "zstd": MCAPCompression.Zstd, "lz4": MCAPCompression.Lz4}
 
 
 class WriterSettings(BaseModel):
@@ -48,21 +53,18 @@ class WriterSettings(BaseModel):
     model_config = ConfigDict(frozen=True, extra="forbid")
 
     path: Path = Field(description="first output file; rotated files get -0001, -0002 ... suffixes")
+    codec: Literal["foxglove", "raw"] = Field(
+        default="foxglove", description="foxglove: well-known schemas (JPEG colour); raw: the bus bytes, byte-exact")
+    color: fx.ColorFormat = Field(default="jpeg", description="foxglove codec: colour as JPEG or lossless rgb8")
+    jpeg_quality: int = Field(default=90, ge=1, le=100, description="foxglove codec: JPEG quality of colour frames")
+    view_channels: bool = Field(
+        default=True, description="foxglove codec: also write box annotations, poses, transforms and routes")
     chunk_size: int = Field(default=256 * 1024, gt=0, description="bytes buffered per MCAP chunk before it is written")
     flush_interval_s: float = Field(default=0.05, gt=0, description="max age of unflushed data (lost on SIGKILL)")
-    compression: Literal["none", "zstd", "lz4"] = Field(default="none", description="chunk compression")
+    compression: Literal["auto", "none", "zstd", "lz4"] = Field(
+        default="auto", description="chunk compression (auto: zstd for foxglove, none for raw)")
     max_bytes: int = Field(default=0, ge=0, description="start a new file after this many bytes (0 = never)")
     max_duration_s: float = Field(default=0.0, ge=0, description="start a new file after this long (0 = never)")
-
-
-@dataclass(frozen=True)
-class RecordedMessage:
-    key: str
-    payload: bytes
-    schema_name: str
-    log_time_ns: int
-    publish_time_ns: int
-    sequence: int
 
 
 def rotated_path(first: Path, number: int) -> Path:
@@ -70,31 +72,30 @@ def rotated_path(first: Path, number: int) -> Path:
     return first if number == 0 else first.with_name(f"{first.stem}-{number:04d}{first.suffix}")
 
 
-class RecordingWriter:
-    """Append messages to MCAP file(s); call ``tick`` regularly; ``close`` finishes the file."""
+class _File(Protocol):
+    def open(self, path: Path) -> None: ...
+    def write(self, key: str, payload: bytes, schema_name: str, log_time_ns: int, publish_time_ns: int) -> bool: ...
+    def flush(self) -> None: ...
+    def size(self) -> int: ...
+    def close(self) -> None: ...
+
+
+class _RawFile:
+    """The bus payloads as published (``humanfollow-codec-N``), written with the mcap library."""
 
     def __init__(self, settings: WriterSettings) -> None:
         self.settings = settings
-        self.files: list[Path] = []
-        self.messages_written = 0
-        self._models = MESSAGE_TYPES
         self._stream: BinaryIO | None = None
-        self._open(0)
 
-    def _open(self, number: int) -> None:
-        path = rotated_path(self.settings.path, number)
-        path.parent.mkdir(parents=True, exist_ok=True)
-        self._stream = open(path, "wb")  # noqa: SIM115 - kept open across calls, closed in _finish
+    def open(self, path: Path) -> None:
+        compression = "none" if self.settings.compression == "auto" else self.settings.compression
+        self._stream = open(path, "wb")  # noqa: SIM115 - kept open across calls, closed in close()
         self._writer = Writer(self._stream, chunk_size=self.settings.chunk_size,
-                              compression=_COMPRESSION[self.settings.compression])
+                              compression=_RAW_COMPRESSION[compression])
         self._writer.start(profile=PROFILE, library="humanfollow recorder")
         self._schemas: dict[str, int] = {}
         self._channels: dict[tuple[str, str], int] = {}
         self._sequence = 0
-        self._opened_at = time.monotonic()
-        self._dirty = False
-        self._last_flush = time.monotonic()
-        self.files.append(path)
         self._stream.flush()
 
     def _channel(self, key: str, schema_name: str) -> int:
@@ -102,7 +103,7 @@ class RecordingWriter:
         if channel is not None:
             return channel
         if schema_name not in self._schemas:
-            model = self._models.get(schema_name)
+            model = MESSAGE_TYPES.get(schema_name)
             if model is None:
                 self._schemas[schema_name] = 0
             else:
@@ -112,15 +113,143 @@ class RecordingWriter:
         self._channels[(key, schema_name)] = channel
         return channel
 
+    def write(self, key: str, payload: bytes, schema_name: str, log_time_ns: int, publish_time_ns: int) -> bool:
+        self._writer.add_message(self._channel(key, schema_name), log_time_ns, bytes(payload), publish_time_ns,
+                                 self._sequence)
+        self._sequence += 1
+        return True
+
+    def flush(self) -> None:
+        self._writer.flush()
+
+    def size(self) -> int:
+        assert self._stream is not None
+        return self._stream.tell()
+
+    def close(self) -> None:
+        if self._stream is not None:
+            self._writer.finish()
+            self._stream.close()
+            self._stream = None
+
+
+class _FoxgloveFile:
+    """Messages in Foxglove's schemas, written with foxglove-sdk's MCAP writer."""
+
+    def __init__(self, settings: WriterSettings) -> None:
+        self.settings = settings
+        self._writer: foxglove.mcap.MCAPWriter | None = None
+        self.rejected = 0
+
+    def open(self, path: Path) -> None:
+        self._path = path
+        self._context = foxglove.Context()
+        compression = "zstd" if self.settings.compression == "auto" else self.settings.compression
+        options = MCAPWriteOptions(compression=_FOXGLOVE_COMPRESSION[compression], profile=PROFILE,
+                                   chunk_size=self.settings.chunk_size, compression_threads=0)
+        self._writer = foxglove.open_mcap(path, allow_overwrite=True, context=self._context, writer_options=options)
+        self._channels: dict[tuple[str, str], foxglove.Channel] = {}
+        self._view = FoxgloveView()
+
+    def write(self, key: str, payload: bytes, schema_name: str, log_time_ns: int, publish_time_ns: int) -> bool:
+        try:
+            message = decode(payload)
+        except DecodeError as error:
+            self.rejected += 1
+            if self.rejected in (1, 10, 100) or self.rejected % 1000 == 0:
+                log.warning("recorder: %d undecodable payloads not recorded (last on %s: %s)",
+                            self.rejected, key, error)
+            return False
+        self.write_message(key, message, log_time_ns)
+        return True
+
+    def write_message(self, key: str, message: Message, log_time_ns: int) -> None:
+        items = fx.message_items(key, message, log_time_ns, self.settings.color, self.settings.jpeg_quality)
+        if self.settings.view_channels:
+            items += self._view.items(key, message, log_time_ns)
+        for item in items:
+            isolate = item.topic.endswith("/" + fx.DEPTH)
+            if isolate:
+                self.flush()  # a depth image in a chunk of its own: damage to it loses that frame only
+            self._log(item)
+            if isolate:
+                self.flush()
+
+    def _log(self, item: fx.Item) -> None:
+        channel = self._channels.get((item.topic, item.schema_name))
+        if channel is None:
+            if item.is_json:
+                schema = foxglove.Schema(name=item.schema_name, encoding="jsonschema",
+                                         data=fx.json_schema(item.schema_name))
+                channel = foxglove.Channel(item.topic, schema=schema, message_encoding="json", context=self._context)
+            else:
+                channel = foxglove.Channel(item.topic, schema=type(item.message).get_schema(),
+                                           message_encoding="protobuf", context=self._context)
+            self._channels[(item.topic, item.schema_name)] = channel
+        channel.log(item.message if item.is_json else item.message.encode(), log_time=item.log_time_ns)
+
+    def flush(self) -> None:
+        if self._writer is not None:
+            self._writer.flush()
+
+    def size(self) -> int:
+        return os.path.getsize(self._path)
+
+    def close(self) -> None:
+        if self._writer is not None:
+            self._writer.close()
+            for channel in self._channels.values():
+                channel.close()
+            self._writer = None
+
+
+class RecordingWriter:
+    """Append messages to MCAP file(s); call ``tick`` regularly; ``close`` finishes the file."""
+
+    def __init__(self, settings: WriterSettings) -> None:
+        self.settings = settings
+        self.files: list[Path] = []
+        self.messages_written = 0
+        self._file: _File = _FoxgloveFile(settings) if settings.codec == "foxglove" else _RawFile(settings)
+        self._open(0)
+
+    @property
+    def rejected(self) -> int:
+        """payloads the foxglove codec could not decode (not recorded, logged)"""
+        return getattr(self._file, "rejected", 0)
+
+    def _open(self, number: int) -> None:
+        path = rotated_path(self.settings.path, number)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        self._file.open(path)
+        self._sequence = 0
+        self._opened_at = time.monotonic()
+        self._dirty = False
+        self._last_flush = time.monotonic()
+        self.files.append(path)
+
     def write(self, key: str, payload: bytes, schema_name: str, log_time_ns: int, publish_time_ns: int) -> None:
         """Add one message (``schema_name`` "" when the payload could not be typed)."""
         self._rotate_if_due()
-        channel = self._channel(key, schema_name)
-        self._writer.add_message(channel, log_time_ns, bytes(payload), publish_time_ns, self._sequence)
-        self._sequence += 1
-        self.messages_written += 1
-        self._dirty = True
+        if self._file.write(key, payload, schema_name, log_time_ns, publish_time_ns):
+            self._sequence += 1
+            self.messages_written += 1
+            self._dirty = True
         self.tick()
+
+    def write_message(self, key: str, message: Message, log_time_ns: int) -> None:
+        """Add one typed message (no decode for the foxglove codec)."""
+        if isinstance(self._file, _FoxgloveFile):
+            self._rotate_if_due()
+            self._file.write_message(key, message, log_time_ns)
+            self._sequence += 1
+            self.messages_written += 1
+            self._dirty = True
+            self.tick()
+        else:
+            from shared.codec import encode
+
+            self.write(key, encode(message), message.type, log_time_ns, message.stamp_ns)
 
     def tick(self) -> None:
         """Flush the open chunk to the OS when it is older than ``flush_interval_s``."""
@@ -129,104 +258,16 @@ class RecordingWriter:
             self.flush()
 
     def flush(self) -> None:
-        self._writer.flush()
+        self._file.flush()
         self._dirty = False
         self._last_flush = time.monotonic()
 
     def _rotate_if_due(self) -> None:
-        assert self._stream is not None
-        too_big = self.settings.max_bytes and self._stream.tell() >= self.settings.max_bytes
+        too_big = self.settings.max_bytes and self._file.size() >= self.settings.max_bytes
         too_old = self.settings.max_duration_s and time.monotonic() - self._opened_at >= self.settings.max_duration_s
         if self._sequence and (too_big or too_old):
-            self._finish()
+            self._file.close()
             self._open(len(self.files))
 
-    def _finish(self) -> None:
-        if self._stream is not None:
-            self._writer.finish()
-            self._stream.close()
-            self._stream = None
-
     def close(self) -> None:
-        self._finish()
-
-
-@dataclass(frozen=True)
-class Damage:
-    path: Path
-    offset: int
-    messages_before: int
-    reason: str
-
-    def __str__(self) -> str:
-        return f"{self.path}: byte {self.offset} (after message {self.messages_before}): {self.reason}"
-
-
-class RecordingReader:
-    """Messages of one MCAP file in file (= receive) order, tolerant of torn and damaged chunks."""
-
-    def __init__(self, path: str | Path) -> None:
-        self.path = Path(path)
-        self.damage: list[Damage] = []
-        self.complete = False
-
-    def __iter__(self) -> Iterator[RecordedMessage]:
-        self.damage, self.complete = [], False
-        schemas_by_id: dict[int, str] = {0: ""}
-        channels: dict[int, Channel] = {}
-        count = 0
-        with open(self.path, "rb") as stream:
-            if stream.read(len(MAGIC)) != MAGIC:
-                self._damaged(0, count, "not an MCAP file (bad magic)")
-                return
-            while True:
-                offset = stream.tell()
-                head = stream.read(9)
-                if not head:
-                    self._damaged(offset, count, "file ends without footer (recorder was stopped hard)")
-                    return
-                if len(head) < 9:
-                    self._damaged(offset, count, "torn record header at end of file")
-                    return
-                opcode, length = struct.unpack("<BQ", head)
-                body = stream.read(length)
-                if len(body) < length:
-                    self._damaged(offset, count, f"torn last record ({len(body)} of {length} bytes)")
-                    return
-                if opcode == Opcode.FOOTER:
-                    self.complete = True
-                    return
-                try:
-                    records = self._records(opcode, body)
-                except (CRCValidationError, McapError, struct.error, ValueError, UnicodeDecodeError) as error:
-                    self._damaged(offset, count, f"damaged record skipped: {type(error).__name__}: {error}")
-                    continue
-                for record in records:
-                    if isinstance(record, Schema):
-                        schemas_by_id[record.id] = record.name
-                    elif isinstance(record, Channel):
-                        channels[record.id] = record
-                    elif isinstance(record, Message):
-                        channel = channels.get(record.channel_id)
-                        if channel is None:
-                            self._damaged(offset, count, f"message on unknown channel {record.channel_id}")
-                            continue
-                        yield RecordedMessage(channel.topic, record.data, schemas_by_id.get(channel.schema_id, ""),
-                                              record.log_time, record.publish_time, record.sequence)
-                        count += 1
-
-    @staticmethod
-    def _records(opcode: int, body: bytes) -> list:
-        data = ReadDataStream(BytesIO(body))
-        if opcode == Opcode.CHUNK:
-            return breakup_chunk(Chunk.read(data), validate_crc=True)
-        if opcode == Opcode.SCHEMA:
-            return [Schema.read(data)]
-        if opcode == Opcode.CHANNEL:
-            return [Channel.read(data)]
-        if opcode == Opcode.MESSAGE:
-            return [Message.read(data, len(body))]
-        return []
-
-    def _damaged(self, offset: int, count: int, reason: str) -> None:
-        self.damage.append(Damage(self.path, offset, count, reason))
+        self._file.close()
