@@ -16,7 +16,7 @@ from pathlib import Path
 
 from services.camera.frames import FrameTruth, SourceError, SourceFrame
 from services.recorder.mcapfile import RecordingReader
-from shared.codec import DecodeError, decode
+from shared.codec import DecodeError
 from shared.schemas import GroundTruth, RGBDFrame
 
 
@@ -40,7 +40,7 @@ class RecordingSource:
             if message.schema_name not in ("rgbd_frame", "ground_truth"):
                 continue
             try:
-                decoded = decode(message.payload)
+                decoded = message.decode()
             except DecodeError as error:
                 raise SourceError(self.path, index,
                                   f"undecodable {message.schema_name} on {message.key}: {error}") from None

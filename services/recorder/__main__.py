@@ -19,7 +19,15 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--chunk-size", type=int, default=256 * 1024, help="MCAP chunk size in bytes")
     parser.add_argument("--flush-interval", type=float, default=0.05,
                         help="seconds of data at most lost if the recorder is killed")
-    parser.add_argument("--compression", choices=("none", "zstd", "lz4"), default="none", help="chunk compression")
+    parser.add_argument("--codec", choices=("foxglove", "raw"), default="foxglove",
+                        help="foxglove: Foxglove's schemas, readable by any MCAP tool; raw: the bus bytes, byte-exact")
+    parser.add_argument("--color", choices=("jpeg", "rgb8"), default="jpeg",
+                        help="foxglove codec: colour frames as JPEG or lossless rgb8")
+    parser.add_argument("--jpeg-quality", type=int, default=90, help="foxglove codec: JPEG quality (1-100)")
+    parser.add_argument("--no-view-channels", action="store_true",
+                        help="foxglove codec: no box annotations, poses, transforms, routes")
+    parser.add_argument("--compression", choices=("auto", "none", "zstd", "lz4"), default="auto",
+                        help="chunk compression (auto: zstd for foxglove, none for raw)")
     parser.add_argument("--max-size-mb", type=float, default=0.0,
                         help="rotate to a new file after this size (0 = never)")
     parser.add_argument("--max-duration", type=float, default=0.0, help="rotate after this many seconds (0 = never)")
@@ -30,7 +38,8 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
-    writer = WriterSettings(path=args.out, chunk_size=args.chunk_size, flush_interval_s=args.flush_interval,
+    writer = WriterSettings(path=args.out, codec=args.codec, color=args.color, jpeg_quality=args.jpeg_quality,
+                            view_channels=not args.no_view_channels, chunk_size=args.chunk_size, flush_interval_s=args.flush_interval,
                             compression=args.compression, max_bytes=round(args.max_size_mb * 1024 * 1024),
                             max_duration_s=args.max_duration)
     settings = RecorderSettings(writer=writer, key_exprs=tuple(args.keys), queue_size=args.queue_size)

@@ -201,17 +201,16 @@ class RecordingReader:
             except _PARSE_ERRORS as error:
                 self._damaged(offset, f"damaged record skipped: {type(error).__name__}: {error}")
                 continue
-            kept = 0
+            if problem:
+                kept = sum(isinstance(record, Message) for record in records)
+                self._damaged(offset, f"{problem}: {kept} messages read from it, their content unchecked")
             for record in records:
                 if isinstance(record, Message):
                     message = self._message(offset, record)
                     if message is not None:
-                        kept += 1
                         yield message
                 else:
                     self._define([record])
-            if problem:
-                self._damaged(offset, f"{problem} ({kept} messages kept)")
 
     def _message(self, offset: int, record: Message) -> RecordedMessage | None:
         self.mcap_messages += 1

@@ -3,7 +3,9 @@
 The Zenoh callback only timestamps and enqueues (log_time = receive time); the main loop
 writes, flushes every ``flush_interval_s`` and, on stop, drains the queue and finishes the file
 (footer and index). If the disk cannot keep up, the queue bound drops the newest messages,
-counted in ``Health.dropped`` and logged.
+counted in ``Health.dropped`` and logged. Overlapping key expressions (``a/**`` and ``a/b``) give
+one subscription each, but a key is handled only by the first expression that matches it, so
+every message is written once.
 """
 
 from __future__ import annotations
@@ -12,13 +14,14 @@ import logging
 import queue
 import threading
 import time
+from collections.abc import Callable
 
 from pydantic import BaseModel, ConfigDict, Field
 
 from services.recorder.mcapfile import RecordingWriter, WriterSettings
 from services.recorder.peek import peek_int
 from shared.bus import ZenohBus
-from shared.membus import MemoryBus
+from shared.membus import MemoryBus, key_matches
 from shared.runtime import Counters
 
 log = logging.getLogger("humanfollow.recorder")
@@ -70,16 +73,34 @@ def write_pending(intake: Intake, writer: RecordingWriter, timeout: float, count
         except queue.Empty:
             break
     counters.dropped = intake.dropped
+    counters.rejected = writer.rejected
     writer.tick()
     return written
 
 
+def first_match_only(exprs: tuple[str, ...], index: int,
+                     offer: Callable[[str, bytes, str | None], None]) -> Callable[[str, bytes, str | None], None]:
+    """``offer`` for subscription ``index``, skipping keys that an earlier expression also matches."""
+    earlier = exprs[:index]
+
+    def offer_once(key: str, payload: bytes, kind: str | None) -> None:
+        if not any(key_matches(expr, key) for expr in earlier):
+            offer(key, payload, kind)
+
+    return offer_once
+
+
+def distinct(exprs: tuple[str, ...]) -> tuple[str, ...]:
+    """The expressions without repeats, in order."""
+    return tuple(dict.fromkeys(exprs))
+
+
 def run_recorder(bus: ZenohBus | MemoryBus, settings: RecorderSettings, stopping: threading.Event,
                  counters: Counters) -> int:
-    exprs = settings.key_exprs or (bus.keys.everything,)
+    exprs = distinct(settings.key_exprs or (bus.keys.everything,))
     intake = Intake(settings.queue_size)
     writer = RecordingWriter(settings.writer)
-    subscriptions = [bus.subscribe_raw(expr, intake.offer) for expr in exprs]
+    subscriptions = [bus.subscribe_raw(expr, first_match_only(exprs, i, intake.offer)) for i, expr in enumerate(exprs)]
     log.info("recording %s to %s", ", ".join(exprs), settings.writer.path)
     try:
         while not stopping.is_set():

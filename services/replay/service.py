@@ -5,6 +5,11 @@ Before the first message it waits (up to ``wait_subscribers_s``) until every rec
 the void. In lockstep the recorded messages on the acknowledgement key (``keys.tracks``) are not
 replayed: the live tracker produces them. Files of a rotated recording are played in the order
 given. A torn or damaged file is replayed as far as it is readable, then reported (exit 1).
+
+Recordings of both layouts are replayed (``services.recorder.mcapread``): the raw one sends the
+recorded bytes, the Foxglove one the messages rebuilt from it. A file with a channel of a foreign
+encoding or schema (not written by the recorder) is refused before anything is sent (exit 2):
+its topics could be this robot's keys, with payloads no service can trust.
 """
 
 from __future__ import annotations
@@ -15,6 +20,7 @@ import threading
 import time
 from collections.abc import Iterator
 from contextlib import ExitStack
+from dataclasses import dataclass
 from pathlib import Path
 
 from mcap.exceptions import McapError
@@ -22,10 +28,11 @@ from mcap.reader import make_reader
 from pydantic import BaseModel, ConfigDict, Field
 
 from services.recorder.mcapfile import RecordedMessage, RecordingReader
+from services.recorder.mcapread import RAW_ENCODING
 from services.recorder.peek import peek_int
 from services.replay.player import Acks, Lockstep, OriginalTiming
 from shared.bus import ZenohBus
-from shared.codec import MESSAGE_TYPES
+from shared.codec import MESSAGE_TYPES, DecodeError
 from shared.keys import Topic
 from shared.membus import MemoryBus
 from shared.runtime import Counters
@@ -50,8 +57,27 @@ class ReplaySettings(BaseModel):
     exclude_keys: tuple[str, ...] = Field(default=(), description="recorded keys not to replay")
 
 
-def _summary_channels(path: Path) -> dict[str, str] | None:
-    """key -> schema name from a finished file's MCAP summary; None if it has none (torn file)."""
+@dataclass(frozen=True)
+class Channels:
+    """What a recording holds: replayable bus keys (key -> message type) and foreign channels."""
+
+    replayable: dict[str, str]
+    foreign: list[str]
+
+
+def _kind(encoding: str, schema_name: str, schema_encoding: str) -> str:
+    """"bus" (a recorded bus message), "view" (a Foxglove image or derived channel) or "foreign"."""
+    if encoding == RAW_ENCODING:
+        return "bus"
+    if encoding == "json" and schema_name in MESSAGE_TYPES and schema_encoding == "jsonschema":
+        return "bus"
+    if encoding == "protobuf" and schema_name.startswith("foxglove.") and schema_encoding == "protobuf":
+        return "view"
+    return "foreign"
+
+
+def _summary_channels(path: Path) -> list[tuple[str, str, str, str]] | None:
+    """(topic, encoding, schema name, schema encoding) of a finished file's channels; None if torn."""
     try:
         with open(path, "rb") as stream:
             summary = make_reader(stream).get_summary()
@@ -59,22 +85,30 @@ def _summary_channels(path: Path) -> dict[str, str] | None:
         return None
     if summary is None:
         return None
-    names = {schema.id: schema.name for schema in summary.schemas.values()}
-    return {channel.topic: names.get(channel.schema_id, "") for channel in summary.channels.values()}
+    schemas = summary.schemas
+    return [(c.topic, c.message_encoding, getattr(schemas.get(c.schema_id), "name", ""),
+             getattr(schemas.get(c.schema_id), "encoding", "")) for c in summary.channels.values()]
 
 
-def scan_channels(files: tuple[Path, ...]) -> dict[str, str]:
-    """key -> schema name of every recorded channel (summary, else a scan of the messages)."""
-    channels: dict[str, str] = {}
+def scan_channels(files: tuple[Path, ...]) -> Channels:
+    """Every recorded channel (summary, else a scan of the messages), sorted into bus and foreign."""
+    replayable: dict[str, str] = {}
+    foreign: list[str] = []
     for path in files:
         found = _summary_channels(path)
         if found is None:
-            found = {}
-            for message in RecordingReader(path):
-                found.setdefault(message.key, message.schema_name)
-        for key, schema in found.items():
-            channels.setdefault(key, schema)
-    return channels
+            reader = RecordingReader(path)
+            found = []
+            for message in reader:
+                found.append((message.key, RAW_ENCODING, message.schema_name, "jsonschema"))
+            found += [(topic, "?", "", "") for topic in sorted(reader.foreign)]
+        for topic, encoding, schema_name, schema_encoding in found:
+            kind = _kind(encoding, schema_name, schema_encoding)
+            if kind == "foreign":
+                foreign.append(f"{path}: {topic} ({encoding or 'no encoding'}, schema {schema_name or 'none'!r})")
+            elif kind == "bus":
+                replayable.setdefault(topic, schema_name)
+    return Channels(replayable, foreign)
 
 
 def _messages(files: tuple[Path, ...], readers: list[RecordingReader]) -> Iterator[RecordedMessage]:
@@ -103,7 +137,14 @@ def run_replay(bus: ZenohBus | MemoryBus, settings: ReplaySettings, stopping: th
         return 1
     ack_key = bus.keys.tracks.key
     excluded = set(settings.exclude_keys) | ({ack_key} if settings.lockstep else set())
-    channels = {k: s for k, s in scan_channels(settings.files).items() if k not in excluded}
+    scanned = scan_channels(settings.files)
+    if scanned.foreign or not scanned.replayable:
+        for channel in scanned.foreign:
+            log.error("replay: foreign channel %s", channel)
+        log.error("replay refused: %s", "channels of a foreign encoding (not written by the recorder)"
+                  if scanned.foreign else "no recorded bus messages in the file(s)")
+        return 2
+    channels = {k: s for k, s in scanned.replayable.items() if k not in excluded}
     acks = Acks()
     lockstep = Lockstep(acks, settings.lockstep_timeout_s)
     timing = OriginalTiming(settings.rate)
@@ -124,11 +165,17 @@ def run_replay(bus: ZenohBus | MemoryBus, settings: ReplaySettings, stopping: th
                 delay = timing.due(message.log_time_ns) - time.monotonic()
                 if delay > 0 and stopping.wait(delay):
                     break
-            bus.put_raw(message.key, message.payload)
+            try:
+                payload = message.payload
+            except DecodeError as error:
+                counters.rejected += 1
+                log.error("replay: undecodable %s on %s skipped: %s", message.schema_name, message.key, error)
+                continue
+            bus.put_raw(message.key, payload)
             sent += 1
             counters.frames_out += 1
             if settings.lockstep and is_frame:
-                lockstep.released(peek_int(message.payload, "seq"))
+                lockstep.released(peek_int(payload, "seq"))
         if settings.lockstep and not stopping.is_set():
             lockstep.before_frame(stopping)
     if lockstep.timeouts:

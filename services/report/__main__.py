@@ -16,6 +16,7 @@ from services.motion.camera_args import add_camera_arguments, camera_from_args
 from services.pose.routemap import MapOutline
 from services.report.build import build_report
 from services.report.metrics import MetricSettings
+from services.report.recording import UnusableRecording, check_usable
 from services.report.table import markdown_table
 
 log = logging.getLogger("humanfollow.report")
@@ -58,15 +59,21 @@ def main(argv: list[str] | None = None) -> int:
     fixed_outline = load_outline(args.map) if args.map else None
     results = {}
     for recording in args.recordings:
-        if not recording.is_file():
-            log.error("report: %s is not a file", recording)
+        try:
+            check_usable(recording)
+        except UnusableRecording as error:
+            log.error("report: %s", error)
             return 2
         name = recording.parent.name if recording.stem in ("run", "recording") else recording.stem
         if name in results:
             name = f"{name}-{len(results)}"
         out = args.out if len(args.recordings) == 1 else args.out / name
         outline = fixed_outline if args.map else scenario_outline(name)
-        results[name] = build_report(recording, out, settings, outline, name, tuple(args.robot_pose_key))
+        try:
+            results[name] = build_report(recording, out, settings, outline, name, tuple(args.robot_pose_key))
+        except UnusableRecording as error:
+            log.error("report: %s", error)
+            return 2
         log.info("report: wrote %s", out)
     sys.stdout.write(markdown_table(results))
     return 0

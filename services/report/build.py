@@ -83,9 +83,9 @@ def build_report(recording: Path, out_dir: Path, settings: MetricSettings = DEFA
                  outline: MapOutline | None = None, scenario: str = "",
                  robot_pose_keys: tuple[str, ...] = ()) -> Metrics:
     """Write ``out_dir``/{metrics.md, metrics.json, route_map.png, indicators.png, contact_sheet.png}."""
-    out_dir.mkdir(parents=True, exist_ok=True)
     scenario = scenario or recording.stem
-    streams = load_streams(recording, robot_pose_keys)
+    streams = load_streams(recording, robot_pose_keys)  # UnusableRecording before any output
+    out_dir.mkdir(parents=True, exist_ok=True)
     for problem in streams.damage:
         log.warning("report: %s", problem)
     metrics = compute_metrics(streams.truth, streams.tracks, streams.commands, streams.frame_receipts, settings)

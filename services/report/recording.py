@@ -2,7 +2,8 @@
 
 Frames are not decoded on the first pass (they are the bulk of a recording): only their capture
 stamp (the MCAP publish time) and receive time are kept; :func:`load_frames` decodes the few
-frames the contact sheet shows.
+frames the contact sheet shows. A file the report cannot use (empty, not MCAP, foreign, or
+without a single recorded bus message) raises ``UnusableRecording`` with the reason.
 """
 
 from __future__ import annotations
@@ -14,7 +15,7 @@ from pathlib import Path
 
 from services.recorder.mcapfile import RecordingReader
 from services.report.metrics import Received
-from shared.codec import DecodeError, decode
+from shared.codec import DecodeError
 from shared.schemas import GroundTruth, RGBDFrame, RobotPose, TargetPose, TargetTrack, VelocityCommand
 
 log = logging.getLogger("humanfollow.report")
@@ -35,6 +36,21 @@ class Streams:
     damage: list[str] = field(default_factory=list)
 
 
+class UnusableRecording(ValueError):
+    """The file holds nothing the report can use; the message says why."""
+
+
+def check_usable(path: Path) -> None:
+    """Raise ``UnusableRecording`` for a missing, empty or non-MCAP file."""
+    if not path.is_file():
+        raise UnusableRecording(f"{path}: no such file")
+    if path.stat().st_size == 0:
+        raise UnusableRecording(f"{path}: the file is empty")
+    with open(path, "rb") as stream:
+        if stream.read(8) != b"\x89MCAP0\r\n":
+            raise UnusableRecording(f"{path}: not an MCAP file (it does not start with the MCAP magic)")
+
+
 _TYPES = {"ground_truth": ("truth", GroundTruth), "target_track": ("tracks", TargetTrack),
           "velocity_command": ("commands", VelocityCommand), "robot_pose": ("robot_poses", RobotPose),
           "target_pose": ("target_poses", TargetPose)}
@@ -42,10 +58,13 @@ _TYPES = {"ground_truth": ("truth", GroundTruth), "target_track": ("tracks", Tar
 
 def load_streams(path: Path, robot_pose_keys: Iterable[str] = ()) -> Streams:
     """Read ``path``; robot poses only from ``robot_pose_keys`` (e.g. odometry; empty = all)."""
+    check_usable(path)
     keys = set(robot_pose_keys)
     streams = Streams()
     reader = RecordingReader(path)
+    seen = 0
     for item in reader:
+        seen += 1
         if item.schema_name == "rgbd_frame":
             streams.frame_receipts.append((item.publish_time_ns, item.log_time_ns))
             continue
@@ -54,13 +73,17 @@ def load_streams(path: Path, robot_pose_keys: Iterable[str] = ()) -> Streams:
             continue
         name, schema = entry
         try:
-            message = decode(item.payload, schema)
+            message = item.decode(schema)
         except DecodeError as error:
             streams.undecodable += 1
             log.error("report: undecodable %s on %s: %s", item.schema_name, item.key, error)
             continue
         getattr(streams, name).append(Received(item.log_time_ns, message))
     streams.damage = [str(d) for d in reader.damage if "without footer" not in d.reason]
+    if not seen:
+        why = (f"only foreign channels ({', '.join(sorted(reader.foreign)[:3])})" if reader.foreign
+               else "no recorded bus messages")
+        raise UnusableRecording(f"{path}: {why}; the report needs a recording made by the recorder")
     return streams
 
 
@@ -70,7 +93,7 @@ def load_frames(path: Path, stamps: set[int]) -> dict[int, RGBDFrame]:
     for item in RecordingReader(path):
         if item.schema_name == "rgbd_frame" and item.publish_time_ns in stamps and item.publish_time_ns not in frames:
             try:
-                frames[item.publish_time_ns] = decode(item.payload, RGBDFrame)
+                frames[item.publish_time_ns] = item.decode(RGBDFrame)
             except DecodeError as error:
                 log.error("report: undecodable frame at %d: %s", item.publish_time_ns, error)
     return frames

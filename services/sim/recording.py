@@ -1,8 +1,8 @@
 """Open-loop renders of a scenario: as bus messages, or written into an MCAP recording.
 
-The recording has the layout of ``services.recorder`` (channel = bus key, schema name = the
-message ``type``, data = ``shared.codec.encode`` bytes), with log and publish time both the sim
-stamp, and chunks cut by size only, so the same scenario and seed give the same file bytes.
+The recording has the layout of ``services.recorder`` (Foxglove's schemas by default, or with
+``codec="raw"`` the ``shared.codec.encode`` bytes), with the sim stamp as log time, and chunks
+cut by size only, so the same scenario and seed give the same file bytes.
 Replay it with ``python -m services.replay`` like any recording.
 """
 
@@ -10,6 +10,7 @@ from __future__ import annotations
 
 from collections.abc import Iterator
 from pathlib import Path
+from typing import Literal
 
 from services.recorder.mcapfile import RecordingWriter, WriterSettings
 from services.sim.scenarios import get_scenario
@@ -35,13 +36,19 @@ def render_messages(scenario_name: str, seed: int, settings: SimSettings, keys: 
 
 
 def render_to_mcap(scenario_name: str, seed: int, out: Path, settings: SimSettings, keys: Keys,
-                   duration_s: float | None = None, compress: bool = False) -> int:
-    """Write the open-loop render into ``out``; returns the number of messages written."""
-    writer = RecordingWriter(WriterSettings(path=Path(out), flush_interval_s=NEVER_S))
+                   duration_s: float | None = None, compress: bool = False,
+                   codec: Literal["foxglove", "raw"] = "foxglove") -> int:
+    """Write the open-loop render into ``out``; returns the number of messages written.
+
+    ``compress`` (zstd depth inside the payload) applies to the raw codec only."""
+    writer = RecordingWriter(WriterSettings(path=Path(out), flush_interval_s=NEVER_S, codec=codec))
     try:
         for topic, message in render_messages(scenario_name, seed, settings, keys, duration_s):
-            writer.write(topic.key, encode(message, compress=compress), message.type,
-                         message.stamp_ns, message.stamp_ns)
+            if codec == "raw":
+                writer.write(topic.key, encode(message, compress=compress), message.type,
+                             message.stamp_ns, message.stamp_ns)
+            else:
+                writer.write_message(topic.key, message, message.stamp_ns)
     finally:
         writer.close()
     return writer.messages_written

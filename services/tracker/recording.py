@@ -2,10 +2,9 @@
 
 Two formats:
 
-- MCAP, as written by ``services.recorder``: each message is the published payload (``shared.codec``), its
-  schema name the message ``type`` (e.g. ``target_track``); read with the recorder's tolerant
-  ``RecordingReader`` (a torn or damaged file still yields its readable messages) and decoded
-  with ``shared.codec``.
+- MCAP, as written by ``services.recorder`` (either layout: Foxglove's schemas or the raw bus
+  bytes), its schema name the message ``type`` (e.g. ``target_track``); read with the recorder's
+  tolerant ``RecordingReader`` (a torn or damaged file still yields its readable messages).
 - JSONL, written by :func:`write_jsonl` (the offline experiments): one ``model_dump_json`` a
   line, any message type, told apart by its ``type`` field.
 """
@@ -21,7 +20,7 @@ from typing import TypeVar
 from pydantic import ValidationError
 
 from services.recorder.mcapfile import RecordingReader
-from shared.codec import DecodeError, decode
+from shared.codec import DecodeError
 from shared.schemas import Message
 
 log = logging.getLogger("humanfollow.tracker.recording")
@@ -47,7 +46,7 @@ def _from_mcap(path: Path, schema: type[M]) -> Iterator[M]:
         if recorded.schema_name != wanted:
             continue
         try:
-            yield decode(recorded.payload, schema)
+            yield recorded.decode(schema)
         except DecodeError as error:
             log.error("skipping undecodable %s on %s: %s", wanted, recorded.key, error)
     for damage in reader.damage:

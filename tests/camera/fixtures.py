@@ -82,7 +82,7 @@ def frame_message(index: int, width: int = WIDTH, height: int = HEIGHT, with_dep
 
 def make_recording(path: Path, frames: int, key: str, gap_ns: int = 33_000_000, **writer_options) -> list[bytes]:
     """A recording of ``frames`` encoded frames on ``key``; returns the payloads in order."""
-    writer = RecordingWriter(WriterSettings(path=path, **writer_options))
+    writer = RecordingWriter(WriterSettings(codec="raw", path=path, **writer_options))
     payloads = []
     for index in range(frames):
         payload = encode(frame_message(index))

@@ -90,7 +90,7 @@ def test_recording_source_frames_truth_and_compressed_payloads(tmp_path) -> None
 
     keys = Keys("robot1")
     path = tmp_path / "rec.mcap"
-    writer = RecordingWriter(WriterSettings(path=path))
+    writer = RecordingWriter(WriterSettings(codec="raw", path=path))
     for index in range(3):
         frame = frame_message(index)
         writer.write(keys.frames.key, encode(frame, compress=index == 1), "rgbd_frame", index, frame.stamp_ns)

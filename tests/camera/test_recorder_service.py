@@ -27,7 +27,7 @@ def _start(bus, settings):
 def test_records_everything_of_the_robot_with_stamps_and_receive_times(tmp_path) -> None:
     bus = MemoryBus()
     path = tmp_path / "rec.mcap"
-    stopping, counters, thread, result = _start(bus, RecorderSettings(writer=WriterSettings(path=path)))
+    stopping, counters, thread, result = _start(bus, RecorderSettings(writer=WriterSettings(codec="raw", path=path)))
     before = time.time_ns()
     with bus.publisher(bus.keys.frames) as frames:
         for index in range(3):
@@ -50,7 +50,7 @@ def test_records_everything_of_the_robot_with_stamps_and_receive_times(tmp_path)
 def test_key_selection_and_rotation_by_duration(tmp_path) -> None:
     bus = MemoryBus()
     path = tmp_path / "rec.mcap"
-    writer = WriterSettings(path=path, max_duration_s=0.15, chunk_size=1024)
+    writer = WriterSettings(codec="raw", path=path, max_duration_s=0.15, chunk_size=1024)
     stopping, _counters, thread, result = _start(bus, RecorderSettings(writer=writer, key_exprs=(bus.keys.frames.key,)))
     with bus.publisher(bus.keys.frames) as frames, bus.publisher(bus.keys.ground_truth) as truth:
         for index in range(6):

@@ -20,7 +20,7 @@ KEYS = Keys("robot1")
 
 def test_round_trip_is_byte_exact_and_ordered(tmp_path) -> None:
     path = tmp_path / "rec.mcap"
-    writer = RecordingWriter(WriterSettings(path=path))
+    writer = RecordingWriter(WriterSettings(codec="raw", path=path))
     sent = []
     for index in range(6):
         frame = encode(frame_message(index))
@@ -84,7 +84,7 @@ def test_truncated_file_yields_complete_prefix_and_reports_it(tmp_path, cut, sur
 
 def test_file_cut_between_chunks_is_reported_as_unfinished(tmp_path) -> None:
     path = tmp_path / "rec.mcap"
-    writer = RecordingWriter(WriterSettings(path=path))
+    writer = RecordingWriter(WriterSettings(codec="raw", path=path))
     first = encode(frame_message(0))
     writer.write(KEYS.frames.key, first, "rgbd_frame", 1, 1)
     writer.flush()
@@ -98,17 +98,34 @@ def test_file_cut_between_chunks_is_reported_as_unfinished(tmp_path) -> None:
     assert len(reader.damage) == 1 and "without footer" in reader.damage[0].reason
 
 
-def test_corrupt_chunk_is_skipped_and_reported(tmp_path) -> None:
+def test_chunk_with_a_bad_crc_is_read_record_by_record_and_reported(tmp_path) -> None:
     path = tmp_path / "rec.mcap"
     payloads = make_recording(path, 5, KEYS.frames.key, chunk_size=4096)
     data = bytearray(path.read_bytes())
     third = data.find(payloads[2])
-    data[third + 500] ^= 0xFF  # flip a byte inside frame 2's chunk: its CRC no longer matches
+    data[third + 500] ^= 0xFF  # flip a byte inside frame 2's pixels: its chunk's CRC no longer matches
+    path.write_bytes(bytes(data))
+    reader = RecordingReader(path)
+    got = [m.payload for m in reader]
+    assert got[:2] + got[3:] == payloads[:2] + payloads[3:]
+    damaged = bytearray(payloads[2])
+    damaged[500] ^= 0xFF
+    assert got[2] == bytes(damaged)  # kept, with the damage in it, and reported
+    assert len(reader.damage) == 1 and "CRC" in reader.damage[0].reason and reader.damage[0].messages_before == 2
+
+
+def test_chunk_with_a_broken_record_keeps_the_records_before_it(tmp_path) -> None:
+    path = tmp_path / "rec.mcap"
+    payloads = make_recording(path, 5, KEYS.frames.key, chunk_size=4096)
+    data = bytearray(path.read_bytes())
+    third = data.find(payloads[2])
+    length_at = third - (2 + 4 + 8 + 8) - 8  # the message record: opcode, length, channel, seq, times, data
+    data[length_at:length_at + 8] = b"\xff" * 8  # its length now runs past the chunk
     path.write_bytes(bytes(data))
     reader = RecordingReader(path)
     got = [m.payload for m in reader]
     assert got == payloads[:2] + payloads[3:]
-    assert len(reader.damage) == 1 and "CRC" in reader.damage[0].reason and reader.damage[0].messages_before == 2
+    assert len(reader.damage) == 1 and "unreadable" in reader.damage[0].reason
 
 
 def test_not_an_mcap_file(tmp_path) -> None:

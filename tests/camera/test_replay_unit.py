@@ -109,7 +109,7 @@ def test_recorded_undecodable_payloads_are_replayed_too(tmp_path) -> None:
     from services.recorder.mcapfile import RecordingWriter, WriterSettings
 
     path = tmp_path / "rec.mcap"
-    writer = RecordingWriter(WriterSettings(path=path))
+    writer = RecordingWriter(WriterSettings(codec="raw", path=path))
     good = encode(_track(1))
     writer.write(KEYS.tracks.key, good, "target_track", 1, 1)
     writer.write(KEYS.tracks.key, b"\x01\x02", "", 2, 0)
