@@ -39,7 +39,8 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     writer = WriterSettings(path=args.out, codec=args.codec, color=args.color, jpeg_quality=args.jpeg_quality,
-                            view_channels=not args.no_view_channels, chunk_size=args.chunk_size, flush_interval_s=args.flush_interval,
+                            view_channels=not args.no_view_channels, chunk_size=args.chunk_size,
+                            flush_interval_s=args.flush_interval,
                             compression=args.compression, max_bytes=round(args.max_size_mb * 1024 * 1024),
                             max_duration_s=args.max_duration)
     settings = RecorderSettings(writer=writer, key_exprs=tuple(args.keys), queue_size=args.queue_size)

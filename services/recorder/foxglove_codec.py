@@ -119,7 +119,8 @@ def calibration(intrinsics: CameraIntrinsics, stamp_ns: int, frame_id: str) -> C
     return CameraCalibration(
         timestamp=timestamp(stamp_ns), frame_id=frame_id, width=k.width, height=k.height,
         distortion_model="plumb_bob", D=[0.0] * 5, K=[k.fx, 0.0, k.cx, 0.0, k.fy, k.cy, 0.0, 0.0, 1.0],
-        R=[1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0], P=[k.fx, 0.0, k.cx, 0.0, 0.0, k.fy, k.cy, 0.0, 0.0, 0.0, 1.0, 0.0])
+        R=[1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0],
+        P=[k.fx, 0.0, k.cx, 0.0, 0.0, k.fy, k.cy, 0.0, 0.0, 0.0, 1.0, 0.0])
 
 
 def color_image(rgb: np.ndarray, stamp_ns: int, frame_id: str, color: ColorFormat, quality: int) -> Any:

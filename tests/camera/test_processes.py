@@ -60,7 +60,7 @@ def test_record_then_replay_is_byte_exact_in_order_with_original_timing(tmp_path
     camera_keys = "humanfollow/robot1/camera/**"
     with ZenohBus(_settings(endpoint)) as bus:
         published = Capture()
-        with ServiceProcess("services.recorder", "--out", str(recording), "--keys", camera_keys,
+        with ServiceProcess("services.recorder", "--codec", "raw", "--out", str(recording), "--keys", camera_keys,
                             "--connect", endpoint) as recorder:
             recorder.wait_for(r"recording humanfollow", 20)
             time.sleep(0.5)  # let the recorder's subscription reach every peer
@@ -170,7 +170,7 @@ def test_sigkilled_recorder_keeps_everything_but_the_last_moments(tmp_path, free
     recording = tmp_path / "rec.mcap"
     payloads = [encode(frame_message(i, 160, 120)) for i in range(300)]
     with ZenohBus(_settings(endpoint)) as bus:
-        recorder = ServiceProcess("services.recorder", "--out", str(recording), "--keys",
+        recorder = ServiceProcess("services.recorder", "--codec", "raw", "--out", str(recording), "--keys",
                                   bus.keys.frames.key, "--connect", endpoint)
         killed_at: list[float] = []
         try:

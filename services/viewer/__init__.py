@@ -1,0 +1,1 @@
+"""Viewer service: the run, live, in the browser and in Foxglove."""
