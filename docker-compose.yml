@@ -138,5 +138,22 @@ services:
       <<: *healthcheck
       test: ["CMD", "python", "-m", "deploy.healthcheck", "monitor"]
 
+  viewer:
+    <<: *humanfollow
+    command: ["viewer"]
+    profiles: [sim, robot]
+    environment:
+      HF_ZENOH_MODE: client
+      HF_ZENOH_CONNECT: tcp/router:7447
+      HF_ROBOT_ID: ${HF_ROBOT_ID:-robot1}
+      HF_LOG_LEVEL: ${HF_LOG_LEVEL:-INFO}
+      HF_VIEWER_HOST: 0.0.0.0     # inside the container; published on the host's loopback only
+    ports:
+      - "127.0.0.1:8080:8080/tcp"  # the page
+      - "127.0.0.1:8765:8765/tcp"  # Foxglove WebSocket
+    healthcheck:
+      <<: *healthcheck
+      test: ["CMD", "python", "-m", "deploy.healthcheck", "viewer"]
+
 volumes:
   recordings: {}

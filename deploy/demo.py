@@ -2,6 +2,7 @@
 
     python -m deploy.demo                          # all five scenarios of the paper
     python -m deploy.demo --scenario distractor    # one (repeat the flag for several)
+    python -m deploy.demo --view --pacing realtime # and watch it: http://127.0.0.1:8080/
 
 For each scenario this launches the ``sim`` profile (router, simulator, tracker, re-id, motion,
 pose, recorder, monitor as separate processes, exactly as ``humanfollow up sim`` does), lets the
@@ -38,6 +39,7 @@ class DemoSettings(BaseModel):
     pacing: Literal["lockstep", "realtime"] = Field(
         description="simulator clock: lockstep (reproducible metrics) or realtime")
     launcher_timeout_s: float = Field(gt=0, description="longest a scenario may take, wall clock")
+    view: bool = Field(default=False, description="also start the viewer (page and Foxglove server, loopback)")
 
 
 
@@ -56,6 +58,8 @@ def run_scenario(settings: DemoSettings, scenario: str) -> Path:
         "--param", f"out={recording}", "--set", f"reid.gallery={gallery}",
         "--extra", f"sim=--{settings.pacing} --contact-sheet {folder / 'camera.png'}",
     ]
+    if not settings.view:
+        command += ["--skip", "viewer"]
     LOG.info("scenario %s (%.0f s of sim time): %s", scenario, get_scenario(scenario).duration_s,
              " ".join(command[2:]))
     completed = subprocess.run(command, timeout=settings.launcher_timeout_s, check=False)
@@ -84,12 +88,17 @@ def main(argv: list[str] | None = None) -> int:
                         help="lockstep (default): every frame waits for the tracker, so the metrics "
                              "do not depend on the machine's load; realtime: sim time is wall time")
     parser.add_argument("--timeout", type=float, default=600.0, help="wall-clock limit per scenario, s")
+    parser.add_argument("--view", action="store_true",
+                        help="watch the run live: http://127.0.0.1:8080/ in a browser, or Foxglove on "
+                             "ws://127.0.0.1:8765 (best with --pacing realtime)")
     args = parser.parse_args(argv)
     logging.basicConfig(level=logging.INFO, format="%(asctime)s demo %(levelname)s: %(message)s")
     settings = DemoSettings(scenarios=tuple(args.scenarios or SCENARIOS), report_dir=args.report,
                             seed=args.seed, port=args.port, pacing=args.pacing,
-                            launcher_timeout_s=args.timeout)
+                            launcher_timeout_s=args.timeout, view=args.view)
     recordings = []
+    if settings.view:
+        LOG.info("watch live: http://127.0.0.1:8080/ (browser) or ws://127.0.0.1:8765 (Foxglove)")
     for scenario in settings.scenarios:
         try:
             recordings.append(run_scenario(settings, scenario))

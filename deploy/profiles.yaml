@@ -33,6 +33,7 @@ profiles:
       recorder:
         args: [--out, "${out}"]
       monitor: {}
+      viewer: {}               # http://127.0.0.1:8080/ and Foxglove on ws://127.0.0.1:8765 (read-only)
       sim:
         args: [--scenario, short_disappearance, --realtime]
         ends_launch: true      # the scenario is over: stop everything
@@ -65,5 +66,6 @@ profiles:
         restart: always        # the robot must never be left without its velocity controller
       pose: {}
       monitor: {}
+      viewer: {}               # loopback only: reach it over an SSH tunnel, or --set viewer.host=...
       camera:
         args: [--source, realsense]

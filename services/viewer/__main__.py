@@ -7,6 +7,7 @@
 from __future__ import annotations
 
 import argparse
+import os
 
 from services.viewer.service import ViewerSettings, run_viewer
 from shared.runtime import ServiceRuntime
@@ -17,7 +18,8 @@ def build_parser() -> argparse.ArgumentParser:
     defaults = ViewerSettings()
     parser = argparse.ArgumentParser(prog="viewer", description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--host", default=defaults.host, help="address to bind the page and the WebSocket server to")
+    parser.add_argument("--host", default=None,
+                        help=f"address to bind the page and the WebSocket server to [HF_VIEWER_HOST, {defaults.host}]")
     parser.add_argument("--http-port", type=int, default=defaults.http_port, help="the page's port (0 = any free)")
     parser.add_argument("--ws-port", type=int, default=defaults.ws_port, help="foxglove WebSocket port (0 = any free)")
     parser.add_argument("--no-foxglove", action="store_true", help="the page only, no foxglove WebSocket server")
@@ -30,7 +32,8 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
-    settings = ViewerSettings(host=args.host, http_port=args.http_port, ws_port=args.ws_port,
+    host = args.host or os.environ.get("HF_VIEWER_HOST") or ViewerSettings().host
+    settings = ViewerSettings(host=host, http_port=args.http_port, ws_port=args.ws_port,
                               foxglove=not args.no_foxglove, max_frame_hz=args.max_frame_hz,
                               jpeg_quality=args.jpeg_quality)
     with ServiceRuntime("viewer", bus_settings_from_args(args)) as rt:

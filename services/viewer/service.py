@@ -52,13 +52,25 @@ def run_viewer(bus: ZenohBus | MemoryBus, settings: ViewerSettings, stopping: th
                         jpeg_quality=settings.jpeg_quality)
     keys = bus.keys
     with ExitStack() as stack:
-        page = PageServer(state, settings.host, settings.http_port)
-        stack.callback(page.close)
+        try:
+            page: PageServer | None = PageServer(state, settings.host, settings.http_port)
+        except OSError as error:  # a port in use must not crash-loop the launch the viewer is part of
+            log.error("viewer: no page: cannot listen on %s:%d (%s)", settings.host, settings.http_port, error)
+            page = None
+        else:
+            stack.callback(page.close)
         live = None
         if settings.foxglove:
-            live = LiveFoxglove(settings.host, settings.ws_port, settings.max_frame_hz, settings.max_depth_hz,
-                                settings.jpeg_quality)
-            stack.callback(live.close)
+            try:
+                live = LiveFoxglove(settings.host, settings.ws_port, settings.max_frame_hz, settings.max_depth_hz,
+                                    settings.jpeg_quality)
+            except (OSError, RuntimeError) as error:
+                log.error("viewer: no Foxglove server: cannot listen on %s:%d (%s)", settings.host,
+                          settings.ws_port, error)
+            else:
+                stack.callback(live.close)
+        if page is None and live is None:
+            log.error("viewer: nothing to serve; waiting for the stop signal")
 
         def feed(topic: Topic, on_state) -> None:  # type: ignore[no-untyped-def]
             def handle(message: Message) -> None:
@@ -77,10 +89,11 @@ def run_viewer(bus: ZenohBus | MemoryBus, settings: ViewerSettings, stopping: th
         feed(keys.target_pose, state.on_target_pose)
         feed(keys.all_health, state.on_health)
         stack.enter_context(bus.watch_alive(state.on_alive))
-        log.info("viewer: open http://%s:%d/%s", settings.host, page.port,
-                 f" · Foxglove: ws://{settings.host}:{live.port}" if live else "")
+        log.info("viewer: page %s · Foxglove %s",
+                 f"http://{settings.host}:{page.port}/" if page else "off",
+                 f"ws://{settings.host}:{live.port}" if live else "off")
         if on_ready is not None:
-            on_ready(page.port, live.port if live else None)
+            on_ready(page.port if page else 0, live.port if live else None)
         sent_seq = -1
         while not stopping.wait(1.0 / settings.max_frame_hz if live else 0.2):
             frame = state.latest_frame()

@@ -51,7 +51,8 @@ def viewer() -> Iterator[RunningViewer]:
 
 
 def track(seq: int, pl: int, stamp_ns: int) -> TargetTrack:
-    return TargetTrack(stamp_ns=stamp_ns, seq=seq, frame_seq=seq, track_id=1, box=Box(x=250 + seq % 20, y=120, w=90, h=220),
+    return TargetTrack(stamp_ns=stamp_ns, seq=seq, frame_seq=seq, track_id=1,
+                       box=Box(x=250 + seq % 20, y=120, w=90, h=220),
                        center=(295.0 + seq % 20, 230.0), depth_m=2.0 + 0.01 * seq, psr=10.0 + seq % 7,
                        psr_aver=11.0, pl=pl, learned=pl == 0, latency_ms=12.0)  # type: ignore[arg-type]
 
