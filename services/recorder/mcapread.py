@@ -95,7 +95,10 @@ def _read_records(body: bytes, opcode: int, validate: bool) -> tuple[list[Any], 
     if opcode != Opcode.CHUNK:
         return [], None
     chunk = Chunk.read(data)
-    stream, length = get_chunk_data_stream(chunk, validate_crc=False)
+    try:
+        stream, length = get_chunk_data_stream(chunk, validate_crc=False)
+    except Exception as error:  # noqa: BLE001 - zstandard and lz4 raise their own error types
+        raise McapError(f"chunk cannot be decompressed ({chunk.compression}): {error}") from None
     problem = None
     if validate and chunk.uncompressed_crc:
         inner = stream.read(length)
@@ -139,7 +142,6 @@ class RecordingReader:
             self._read_summary(stream)
             self._frames = fx.FrameAssembler()
             self._protobuf = DecoderFactory()
-            stream.seek(len(MAGIC))
             yield from self._scan(stream)
         if self._frames.incomplete:
             self._damaged(-1, f"{self._frames.incomplete} frame(s) with a missing part were skipped")
@@ -179,6 +181,8 @@ class RecordingReader:
                 self._channels[record.id] = record
 
     def _scan(self, stream: Any) -> Iterator[RecordedMessage]:
+        size = stream.seek(0, 2)
+        stream.seek(len(MAGIC))
         while True:
             offset = stream.tell()
             head = stream.read(9)
@@ -192,14 +196,16 @@ class RecordingReader:
             if opcode == Opcode.FOOTER:
                 self.complete = True
                 return
-            body = stream.read(length)
-            if len(body) < length:
-                self._damaged(offset, f"torn last record ({len(body)} of {length} bytes)")
+            if length > size - offset - 9:
+                if self._resync(stream, offset, size, f"torn last record ({size - offset - 9} of {length} bytes)"):
+                    continue
                 return
+            body = stream.read(length)
             try:
                 records, problem = _read_records(body, opcode, True)
             except _PARSE_ERRORS as error:
-                self._damaged(offset, f"damaged record skipped: {type(error).__name__}: {error}")
+                self._resync(stream, offset, size, f"damaged record skipped: {type(error).__name__}: {error}",
+                             fallback=offset + 9 + length)
                 continue
             if problem:
                 kept = sum(isinstance(record, Message) for record in records)
@@ -212,6 +218,17 @@ class RecordingReader:
                 else:
                     self._define([record])
 
+    def _resync(self, stream: Any, offset: int, size: int, reason: str, fallback: int | None = None) -> bool:
+        """After a record whose header cannot be trusted: go on at the next plausible chunk record
+        (else at ``fallback``); False (reason reported as is) when there is none."""
+        found = _next_chunk(stream, offset + 1, size)
+        if found is None and fallback is None:
+            self._damaged(offset, reason)
+            return False
+        resume = found if found is not None else fallback
+        self._damaged(offset, f"{reason}; reading resumed at byte {resume}")
+        stream.seek(resume)
+        return True
     def _message(self, offset: int, record: Message) -> RecordedMessage | None:
         self.mcap_messages += 1
         channel = self._channels.get(record.channel_id)
@@ -256,6 +273,29 @@ class RecordingReader:
 
     def _damaged(self, offset: int, reason: str) -> None:
         self.damage.append(Damage(self.path, offset, getattr(self, "_count", 0), reason))
+
+
+_TOP_LEVEL = {Opcode.CHUNK, Opcode.MESSAGE_INDEX, Opcode.SCHEMA, Opcode.CHANNEL, Opcode.MESSAGE,
+              Opcode.DATA_END, Opcode.FOOTER, Opcode.ATTACHMENT, Opcode.METADATA}
+
+
+def _next_chunk(stream: Any, start: int, size: int, window: int = 1 << 20) -> int | None:
+    """Offset of the next chunk record whose length ends exactly where another record begins."""
+    position = start
+    while position < size - 9:
+        stream.seek(position)
+        data = stream.read(window + 9)
+        index = data.find(bytes([Opcode.CHUNK]))
+        while 0 <= index < min(window, len(data) - 9):
+            length = struct.unpack_from("<Q", data, index + 1)[0]
+            after = position + index + 9 + length
+            if 40 <= length and after < size:
+                stream.seek(after)
+                if stream.read(1)[0] in _TOP_LEVEL:
+                    return position + index
+            index = data.find(bytes([Opcode.CHUNK]), index + 1)
+        position += window
+    return None
 
 
 def _json_stamp(data: bytes) -> int:

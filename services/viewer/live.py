@@ -2,9 +2,9 @@
 
 The channels are those of a recording (``services.recorder.foxglove_codec`` and
 ``foxglove_view``): JSON messages with their schemas, the colour frame as JPEG, depth as 16UC1,
-calibration, box annotations, poses, transforms, routes. Images are the costly part, so frames
-go out at most ``max_frame_hz`` (depth at most ``max_depth_hz``); every other message goes out
-as it comes. The server only forwards a channel to the clients that subscribed to it.
+calibration, box annotations, poses, transforms, routes. Images are the costly part: a frame is
+encoded only for the channels a client subscribed to (none connected: no JPEG at all), at most
+``max_frame_hz`` (depth at most ``max_depth_hz``); every other message goes out as it comes.
 """
 
 from __future__ import annotations
@@ -14,6 +14,7 @@ import threading
 import time
 
 import foxglove
+from foxglove.messages import CameraCalibration, CompressedImage, RawImage
 
 from services.recorder import foxglove_codec as fx
 from services.recorder.foxglove_view import FoxgloveView
@@ -36,6 +37,7 @@ class LiveFoxglove:
         self.jpeg_quality = jpeg_quality
         self._view = FoxgloveView()
         self._channels: dict[tuple[str, str], foxglove.Channel] = {}
+        self._json_topics: set[str] = set()
         self._last_frame = 0.0
         self._last_depth = 0.0
         self._lock = threading.Lock()
@@ -43,20 +45,50 @@ class LiveFoxglove:
         log.info("foxglove WebSocket server on ws://%s:%d", host, self.port)
 
     def publish(self, key: str, message: Message) -> None:
-        now = time.monotonic()
-        if isinstance(message, RGBDFrame):
-            if now - self._last_frame < 1.0 / self.max_frame_hz:
-                return
-            self._last_frame = now
-            if message.depth is not None and now - self._last_depth < 1.0 / self.max_depth_hz:
-                message = message.model_copy(update={"depth": None})
-            elif message.depth is not None:
-                self._last_depth = now
+        """Log ``message`` (from bus key ``key``) on its channels; images only if a client subscribed."""
         stamp = time.time_ns()
-        items = fx.message_items(key, message, stamp, "jpeg", self.jpeg_quality) + self._view.items(key, message, stamp)
+        if isinstance(message, RGBDFrame):
+            items = self._frame_items(key, message, stamp)
+        else:
+            items = fx.message_items(key, message, stamp) + self._view.items(key, message, stamp)
         with self._lock:
             for item in items:
                 self._log(item)
+
+    def _frame_items(self, key: str, frame: RGBDFrame, stamp: int) -> list[fx.Item]:
+        """A frame's items, encoding only what someone watches (no client: no JPEG, no copy)."""
+        now = time.monotonic()
+        if now - self._last_frame < 1.0 / self.max_frame_hz:
+            return []
+        self._last_frame = now
+        color, depth = f"{key}/{fx.COLOR}", f"{key}/{fx.DEPTH}"
+        with self._lock:
+            for topic, schema in ((color, CompressedImage), (depth, RawImage),
+                                  (f"{key}/{fx.CALIBRATION}", CameraCalibration)):
+                self._protobuf_channel(topic, schema.get_schema())
+            watched = {topic for (topic, _), channel in self._channels.items() if channel.has_sinks()}
+        items: list[fx.Item] = []
+        if key in watched or color in watched or f"{key}/{fx.CALIBRATION}" in watched:
+            items = [i for i in fx.message_items(key, frame.model_copy(update={"depth": None}), stamp, "jpeg",
+                                                 self.jpeg_quality) if i.topic != depth]
+            if key not in self._json_topics:  # the metadata channel exists once a frame went out
+                self._json_topics.add(key)
+        if depth in watched and frame.depth is not None and now - self._last_depth >= 1.0 / self.max_depth_hz:
+            self._last_depth = now
+            items.append(fx.Item(depth, RawImage.get_schema().name,
+                                 fx.depth_image(frame.depth, frame.stamp_ns, frame.frame_id), stamp))
+        if not items and key not in self._json_topics:
+            # advertise the frame's metadata channel so that clients can find it before subscribing
+            items = [fx.message_items(key, frame.model_copy(update={"depth": None}), stamp, "jpeg", 10)[0]]
+            self._json_topics.add(key)
+        return items
+
+    def _protobuf_channel(self, topic: str, schema: foxglove.Schema) -> foxglove.Channel:
+        channel = self._channels.get((topic, schema.name))
+        if channel is None:
+            channel = foxglove.Channel(topic, schema=schema, message_encoding="protobuf", context=self.context)
+            self._channels[(topic, schema.name)] = channel
+        return channel
 
     def _log(self, item: fx.Item) -> None:
         channel = self._channels.get((item.topic, item.schema_name))
@@ -65,10 +97,9 @@ class LiveFoxglove:
                 schema = foxglove.Schema(name=item.schema_name, encoding="jsonschema",
                                          data=fx.json_schema(item.schema_name))
                 channel = foxglove.Channel(item.topic, schema=schema, message_encoding="json", context=self.context)
+                self._channels[(item.topic, item.schema_name)] = channel
             else:
-                channel = foxglove.Channel(item.topic, schema=type(item.message).get_schema(),
-                                           message_encoding="protobuf", context=self.context)
-            self._channels[(item.topic, item.schema_name)] = channel
+                channel = self._protobuf_channel(item.topic, type(item.message).get_schema())
         channel.log(item.message if item.is_json else item.message.encode(), log_time=item.log_time_ns)
         self.logged += 1
 
