@@ -27,6 +27,7 @@ import cv2
 import numpy as np
 from foxglove.messages import CameraCalibration, CompressedImage, RawImage, Timestamp
 
+from shared.arrays import ArraySpec
 from shared.codec import MESSAGE_TYPES, DecodeError
 from shared.schemas import CameraIntrinsics, Message, RGBDFrame
 
@@ -99,9 +100,25 @@ def from_json(schema_name: str, data: bytes | str) -> Message:
     if model is None or schema_name == FRAME_TYPE:
         raise DecodeError(f"not a JSON-recorded message type: {schema_name!r}")
     try:
-        return model.model_validate(_floats_back(json.loads(data)))
+        values = _floats_back(json.loads(data))
+        for name, dtype in _array_fields(model).items():
+            if isinstance(values, dict) and isinstance(values.get(name), list):
+                values[name] = np.asarray(values[name], dtype=dtype)
+        return model.model_validate(values)
     except ValueError as error:  # json.JSONDecodeError and pydantic.ValidationError are ValueErrors
         raise DecodeError(f"{schema_name}: {error}") from None
+
+
+@cache
+def _array_fields(model: type[Message]) -> dict[str, str]:
+    """name -> dtype of a model's numpy array fields (``shared.arrays.array_field``)."""
+    found = {}
+    for name, info in model.model_fields.items():
+        for meta in info.metadata:
+            spec = getattr(getattr(meta, "func", None), "__self__", None)
+            if isinstance(spec, ArraySpec):
+                found[name] = spec.dtype
+    return found
 
 
 def _floats_back(value: Any) -> Any:

@@ -289,7 +289,7 @@ def _next_chunk(stream: Any, start: int, size: int, window: int = 1 << 20) -> in
         while 0 <= index < min(window, len(data) - 9):
             length = struct.unpack_from("<Q", data, index + 1)[0]
             after = position + index + 9 + length
-            if 40 <= length and after < size:
+            if length >= 40 and after < size:
                 stream.seek(after)
                 if stream.read(1)[0] in _TOP_LEVEL:
                     return position + index

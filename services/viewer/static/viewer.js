@@ -5,6 +5,7 @@ const PL_COLORS = ["#2ecc40", "#ffa500", "#ff3b30"];
 const STATE_PERIOD_MS = 100, ROUTES_PERIOD_MS = 1000, TIMEOUT_MS = 1500;
 const $ = (id) => document.getElementById(id);
 let state = null, lastFrameSeq = -1, frameBitmap = null, connected = false;
+window.hfStats = { states: 0, frames: 0 };  // updates drawn, for tests and the cost benchmark
 
 async function fetchWithTimeout(url) {
   const abort = new AbortController();
@@ -25,6 +26,7 @@ async function pollState() {
     const response = await fetchWithTimeout("state.json");
     if (!response.ok) throw new Error(response.status);
     state = await response.json();
+    window.hfStats.states += 1;
     setConnected(true);
     render();
     if (state.frame && state.frame.seq !== lastFrameSeq) await pollFrame();
@@ -42,6 +44,7 @@ async function pollFrame() {
   if (frameBitmap) frameBitmap.close();
   frameBitmap = bitmap;
   lastFrameSeq = seq;
+  window.hfStats.frames += 1;
 }
 
 async function pollRoutes() {
