@@ -24,6 +24,8 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--color", choices=("jpeg", "rgb8"), default="jpeg",
                         help="foxglove codec: colour frames as JPEG or lossless rgb8")
     parser.add_argument("--jpeg-quality", type=int, default=90, help="foxglove codec: JPEG quality (1-100)")
+    parser.add_argument("--depth", choices=("png", "16UC1"), default="png",
+                        help="foxglove codec: depth as 16-bit PNG or raw 16UC1 (zstd chunks); both lossless")
     parser.add_argument("--no-view-channels", action="store_true",
                         help="foxglove codec: no box annotations, poses, transforms, routes")
     parser.add_argument("--compression", choices=("auto", "none", "zstd", "lz4"), default="auto",
@@ -39,6 +41,7 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     writer = WriterSettings(path=args.out, codec=args.codec, color=args.color, jpeg_quality=args.jpeg_quality,
+                            depth=args.depth,
                             view_channels=not args.no_view_channels, chunk_size=args.chunk_size,
                             flush_interval_s=args.flush_interval,
                             compression=args.compression, max_bytes=round(args.max_size_mb * 1024 * 1024),

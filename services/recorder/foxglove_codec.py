@@ -7,8 +7,9 @@ A bus message on key ``K`` becomes one or more MCAP messages ("items"):
   trip), so they read back bit-exactly; Foxglove plots them (``K.psr``, ``K.pl``, ``K.linear`` ...).
 - an ``RGBDFrame`` is that JSON without its arrays (``rgbd_frame``: stamp, seq, intrinsics,
   ``has_depth``), followed by ``K/color`` (``foxglove.CompressedImage`` JPEG, or a lossless
-  ``foxglove.RawImage`` rgb8), ``K/depth`` (``foxglove.RawImage`` 16UC1, lossless; the MCAP
-  chunk compression packs it) and ``K/calibration`` (``foxglove.CameraCalibration``).
+  ``foxglove.RawImage`` rgb8), ``K/depth`` (lossless: ``foxglove.CompressedImage`` 16-bit PNG,
+  or ``foxglove.RawImage`` 16UC1 packed by the MCAP chunk compression) and ``K/calibration``
+  (``foxglove.CameraCalibration``).
 
 ``FrameAssembler`` joins the parts of a frame again (by key and capture stamp). Everything but
 a JPEG colour image reads back exactly; ``services.recorder.foxglove_view`` adds the derived
@@ -32,6 +33,12 @@ from shared.codec import MESSAGE_TYPES, DecodeError
 from shared.schemas import CameraIntrinsics, Message, RGBDFrame
 
 ColorFormat = Literal["jpeg", "rgb8"]
+DepthFormat = Literal["png", "16UC1"]
+PNG_DEPTH = [cv2.IMWRITE_PNG_COMPRESSION, 3, cv2.IMWRITE_PNG_FILTER, cv2.IMWRITE_PNG_FILTER_SUB,
+             cv2.IMWRITE_PNG_STRATEGY, cv2.IMWRITE_PNG_STRATEGY_RLE]
+"""Measured on ./run demo's depth (640x480, the simulator's noise): 246 KB in 8.6 ms CPU a frame,
+against 333 KB in 8.3 ms for zstd (level 3) of the raw 16UC1 image: the SUB filter predicts
+each pixel from its left neighbour, which zstd alone cannot do."""
 FRAME_TYPE = "rgbd_frame"
 COLOR, DEPTH, CALIBRATION = "color", "depth", "calibration"
 _ARRAY_FIELDS = ("rgb", "depth")
@@ -151,7 +158,12 @@ def color_image(rgb: np.ndarray, stamp_ns: int, frame_id: str, color: ColorForma
                     step=w * 3, data=np.ascontiguousarray(rgb).tobytes())
 
 
-def depth_image(depth: np.ndarray, stamp_ns: int, frame_id: str) -> RawImage:
+def depth_image(depth: np.ndarray, stamp_ns: int, frame_id: str, depth_format: DepthFormat = "png") -> Any:
+    if depth_format == "png":
+        ok, data = cv2.imencode(".png", depth, PNG_DEPTH)
+        if not ok:
+            raise ValueError("PNG encoding failed")
+        return CompressedImage(timestamp=timestamp(stamp_ns), frame_id=frame_id, format="png", data=data.tobytes())
     h, w = depth.shape
     little = np.ascontiguousarray(depth, dtype="<u2")
     return RawImage(timestamp=timestamp(stamp_ns), frame_id=frame_id, width=w, height=h, encoding="16UC1",
@@ -159,7 +171,7 @@ def depth_image(depth: np.ndarray, stamp_ns: int, frame_id: str) -> RawImage:
 
 
 def message_items(key: str, message: Message, log_time_ns: int, color: ColorFormat = "jpeg",
-                  quality: int = 90) -> list[Item]:
+                  quality: int = 90, depth: DepthFormat = "png") -> list[Item]:
     """The items that record ``message`` (published on ``key``) exactly, colour aside."""
     if not isinstance(message, RGBDFrame):
         return [Item(key, message.type, to_json(message), log_time_ns)]
@@ -169,8 +181,8 @@ def message_items(key: str, message: Message, log_time_ns: int, color: ColorForm
              Item(f"{key}/{COLOR}", "", color_image(message.rgb, message.stamp_ns, message.frame_id, color, quality),
                   log_time_ns)]
     if message.depth is not None:
-        items.append(Item(f"{key}/{DEPTH}", "", depth_image(message.depth, message.stamp_ns, message.frame_id),
-                          log_time_ns))
+        items.append(Item(f"{key}/{DEPTH}", "",
+                          depth_image(message.depth, message.stamp_ns, message.frame_id, depth), log_time_ns))
     items.append(Item(f"{key}/{CALIBRATION}", "", calibration(message.intrinsics, message.stamp_ns, message.frame_id),
                       log_time_ns))
     return [item if item.schema_name else Item(item.topic, _schema_name(item.message), item.message, log_time_ns)
@@ -195,6 +207,13 @@ def decode_color(image: Any) -> np.ndarray:
 
 
 def decode_depth(image: Any) -> np.ndarray:
+    if hasattr(image, "format"):
+        if image.format != "png":
+            raise DecodeError(f"depth format {image.format!r} is not png (16-bit, lossless)")
+        depth = cv2.imdecode(np.frombuffer(image.data, np.uint8), cv2.IMREAD_UNCHANGED)
+        if depth is None or depth.dtype != np.uint16 or depth.ndim != 2:
+            raise DecodeError("undecodable or not a 16-bit single-channel PNG depth image")
+        return depth
     if image.encoding not in ("16UC1", "mono16"):
         raise DecodeError(f"depth encoding {image.encoding!r} is not 16UC1")
     return _raw_array(image, np.dtype(">u2" if getattr(image, "is_bigendian", False) else "<u2"), 1)

@@ -4,9 +4,9 @@ Two layouts (``WriterSettings.codec``):
 
 - ``foxglove`` (default): the well-known schemas, so Foxglove, rerun and any MCAP tool show a
   recording (``services.recorder.foxglove_codec``: JSON messages with their JSON schema, JPEG or
-  raw colour, lossless 16UC1 depth, camera calibration; ``foxglove_view``: box annotations,
-  poses, transforms, routes). Written with foxglove-sdk's MCAP writer, zstd chunks; each depth
-  image gets a chunk of its own, so damage to one loses that frame only. Every message reads
+  raw colour, lossless 16-bit PNG depth (or 16UC1), camera calibration; ``foxglove_view``: box
+  annotations, poses, transforms, routes). Written with foxglove-sdk's MCAP writer, zstd chunks;
+  each depth image gets a chunk of its own, so damage to one loses that frame only. Every message reads
   back exactly, except colour when it is JPEG.
 - ``raw``: channel topic = the bus key, message encoding ``humanfollow-codec-N``, data = the
   payload bytes exactly as published (byte-exact replays and tests).
@@ -57,6 +57,8 @@ class WriterSettings(BaseModel):
         default="foxglove", description="foxglove: well-known schemas (JPEG colour); raw: the bus bytes, byte-exact")
     color: fx.ColorFormat = Field(default="jpeg", description="foxglove codec: colour as JPEG or lossless rgb8")
     jpeg_quality: int = Field(default=90, ge=1, le=100, description="foxglove codec: JPEG quality of colour frames")
+    depth: fx.DepthFormat = Field(
+        default="png", description="foxglove codec: depth as 16-bit PNG or as 16UC1 (zstd chunks), both lossless")
     view_channels: bool = Field(
         default=True, description="foxglove codec: also write box annotations, poses, transforms and routes")
     chunk_size: int = Field(default=256 * 1024, gt=0, description="bytes buffered per MCAP chunk before it is written")
@@ -164,7 +166,8 @@ class _FoxgloveFile:
         return True
 
     def write_message(self, key: str, message: Message, log_time_ns: int) -> None:
-        items = fx.message_items(key, message, log_time_ns, self.settings.color, self.settings.jpeg_quality)
+        items = fx.message_items(key, message, log_time_ns, self.settings.color, self.settings.jpeg_quality,
+                                 self.settings.depth)
         if self.settings.view_channels:
             items += self._view.items(key, message, log_time_ns)
         for item in items:

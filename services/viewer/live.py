@@ -76,7 +76,7 @@ class LiveFoxglove:
         if depth in watched and frame.depth is not None and now - self._last_depth >= 1.0 / self.max_depth_hz:
             self._last_depth = now
             items.append(fx.Item(depth, RawImage.get_schema().name,
-                                 fx.depth_image(frame.depth, frame.stamp_ns, frame.frame_id), stamp))
+                                 fx.depth_image(frame.depth, frame.stamp_ns, frame.frame_id, "16UC1"), stamp))
         if not items and key not in self._json_topics:
             # advertise the frame's metadata channel so that clients can find it before subscribing
             items = [fx.message_items(key, frame.model_copy(update={"depth": None}), stamp, "jpeg", 10)[0]]

@@ -80,12 +80,13 @@ def _decode_parts(items: list[fx.Item]) -> dict[str, object]:
     return out
 
 
-@pytest.mark.parametrize("depth", [True, False])
-def test_a_frame_with_lossless_colour_is_rebuilt_exactly(depth) -> None:
+@pytest.mark.parametrize(("depth", "depth_format"), [(True, "png"), (True, "16UC1"), (False, "png")])
+def test_a_frame_with_lossless_colour_is_rebuilt_exactly(depth, depth_format) -> None:
     original = frame(depth)
-    items = fx.message_items("k/camera/frame", original, 9, color="rgb8")
+    items = fx.message_items("k/camera/frame", original, 9, color="rgb8", depth=depth_format)
     names = [i.schema_name for i in items]
-    assert names == ["rgbd_frame", "foxglove.RawImage"] + (["foxglove.RawImage"] if depth else []) + [
+    depth_schema = "foxglove.CompressedImage" if depth_format == "png" else "foxglove.RawImage"
+    assert names == ["rgbd_frame", "foxglove.RawImage"] + ([depth_schema] if depth else []) + [
         "foxglove.CameraCalibration"]
     parts = _decode_parts(items)
     assembler = fx.FrameAssembler()
@@ -119,7 +120,7 @@ def test_jpeg_colour_is_close_and_a_missing_part_is_counted() -> None:
 
 
 def test_malformed_parts_are_decode_errors() -> None:
-    items = fx.message_items("k", frame(), 9, color="rgb8")
+    items = fx.message_items("k", frame(), 9, color="rgb8", depth="16UC1")
     parts = _decode_parts(items)
     parts[fx.DEPTH].data = parts[fx.DEPTH].data[:100]
     meta = {"meta": __import__("json").loads(items[0].message), fx.COLOR: parts[fx.COLOR], fx.DEPTH: parts[fx.DEPTH]}
