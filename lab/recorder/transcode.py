@@ -42,7 +42,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("target", type=Path)
     parser.add_argument("--codec", choices=("foxglove", "raw"), default="foxglove")
     parser.add_argument("--color", choices=("jpeg", "rgb8"), default="jpeg")
-    parser.add_argument("--jpeg-quality", type=int, default=90)
+    parser.add_argument("--jpeg-quality", type=int, default=80)
     parser.add_argument("--depth", choices=("png", "16UC1"), default="png")
     args = parser.parse_args(argv)
     settings = WriterSettings(path=args.target, codec=args.codec, color=args.color, jpeg_quality=args.jpeg_quality,

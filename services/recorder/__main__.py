@@ -23,7 +23,7 @@ def build_parser() -> argparse.ArgumentParser:
                         help="foxglove: Foxglove's schemas, readable by any MCAP tool; raw: the bus bytes, byte-exact")
     parser.add_argument("--color", choices=("jpeg", "rgb8"), default="jpeg",
                         help="foxglove codec: colour frames as JPEG or lossless rgb8")
-    parser.add_argument("--jpeg-quality", type=int, default=90, help="foxglove codec: JPEG quality (1-100)")
+    parser.add_argument("--jpeg-quality", type=int, default=80, help="foxglove codec: JPEG quality (1-100)")
     parser.add_argument("--depth", choices=("png", "16UC1"), default="png",
                         help="foxglove codec: depth as 16-bit PNG or raw 16UC1 (zstd chunks); both lossless")
     parser.add_argument("--no-view-channels", action="store_true",

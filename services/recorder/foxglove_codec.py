@@ -34,11 +34,12 @@ from shared.schemas import CameraIntrinsics, Message, RGBDFrame
 
 ColorFormat = Literal["jpeg", "rgb8"]
 DepthFormat = Literal["png", "16UC1"]
-PNG_DEPTH = [cv2.IMWRITE_PNG_COMPRESSION, 3, cv2.IMWRITE_PNG_FILTER, cv2.IMWRITE_PNG_FILTER_SUB,
+PNG_DEPTH = [cv2.IMWRITE_PNG_COMPRESSION, 1, cv2.IMWRITE_PNG_FILTER, cv2.IMWRITE_PNG_FILTER_SUB,
              cv2.IMWRITE_PNG_STRATEGY, cv2.IMWRITE_PNG_STRATEGY_RLE]
-"""Measured on ./run demo's depth (640x480, the simulator's noise): 246 KB in 8.6 ms CPU a frame,
-against 333 KB in 8.3 ms for zstd (level 3) of the raw 16UC1 image: the SUB filter predicts
-each pixel from its left neighbour, which zstd alone cannot do."""
+"""Measured on ./run demo's depth (640x480, the simulator's noise), per frame: turn_and_fast
+154 KB in 4.9 ms CPU against 179 KB in 3.2 ms for zstd (level 3) of the raw 16UC1 image;
+distractor 246 KB against 333 KB. The SUB filter predicts each pixel from its left neighbour,
+which zstd alone cannot do; higher zlib levels and the other filters gained nothing."""
 FRAME_TYPE = "rgbd_frame"
 COLOR, DEPTH, CALIBRATION = "color", "depth", "calibration"
 _ARRAY_FIELDS = ("rgb", "depth")
@@ -171,7 +172,7 @@ def depth_image(depth: np.ndarray, stamp_ns: int, frame_id: str, depth_format: D
 
 
 def message_items(key: str, message: Message, log_time_ns: int, color: ColorFormat = "jpeg",
-                  quality: int = 90, depth: DepthFormat = "png") -> list[Item]:
+                  quality: int = 80, depth: DepthFormat = "png") -> list[Item]:
     """The items that record ``message`` (published on ``key``) exactly, colour aside."""
     if not isinstance(message, RGBDFrame):
         return [Item(key, message.type, to_json(message), log_time_ns)]

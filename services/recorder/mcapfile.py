@@ -56,7 +56,7 @@ class WriterSettings(BaseModel):
     codec: Literal["foxglove", "raw"] = Field(
         default="foxglove", description="foxglove: well-known schemas (JPEG colour); raw: the bus bytes, byte-exact")
     color: fx.ColorFormat = Field(default="jpeg", description="foxglove codec: colour as JPEG or lossless rgb8")
-    jpeg_quality: int = Field(default=90, ge=1, le=100, description="foxglove codec: JPEG quality of colour frames")
+    jpeg_quality: int = Field(default=80, ge=1, le=100, description="foxglove codec: JPEG quality of colour frames")
     depth: fx.DepthFormat = Field(
         default="png", description="foxglove codec: depth as 16-bit PNG or as 16UC1 (zstd chunks), both lossless")
     view_channels: bool = Field(
