@@ -23,23 +23,37 @@ class Survival:
     intact: int
     kept: int
     problems: int
+    intact_frames: int = 0
+    kept_frames: int = 0
 
     @property
     def share(self) -> float:
         return self.kept / self.intact if self.intact else 0.0
 
+    @property
+    def share_without_frames(self) -> float:
+        others = self.intact - self.intact_frames
+        return (self.kept - self.kept_frames) / others if others else 0.0
+
 
 def decodable_messages(path: Path) -> tuple[int, int]:
     """(bus messages that decode, problems reported) of a recording."""
+    kept, _frames, problems = _count(path)
+    return kept, problems
+
+
+def _count(path: Path) -> tuple[int, int, int]:
+    """(bus messages that decode, of which frames, problems reported)."""
     reader = RecordingReader(path)
-    kept = 0
+    kept = frames = 0
     for message in reader:
         try:
             message.decode()
         except ValueError:
             continue
         kept += 1
-    return kept, len(reader.damage)
+        frames += message.schema_name == "rgbd_frame"
+    return kept, frames, len(reader.damage)
 
 
 def flip_bytes(data: bytes, flips: int, seed: int) -> bytes:
@@ -50,14 +64,15 @@ def flip_bytes(data: bytes, flips: int, seed: int) -> bytes:
     return bytes(damaged)
 
 
-def survival(path: Path, flips: int, seed: int, intact: int | None = None) -> Survival:
+def survival(path: Path, flips: int, seed: int, intact: tuple[int, int] | None = None) -> Survival:
+    """What survives ``flips`` flipped bytes; ``intact`` = (messages, frames) of the file as it is."""
     if intact is None:
-        intact = decodable_messages(path)[0]
+        intact = _count(path)[:2]
     with tempfile.TemporaryDirectory() as folder:
         copy = Path(folder) / path.name
         copy.write_bytes(flip_bytes(path.read_bytes(), flips, seed))
-        kept, problems = decodable_messages(copy)
-    return Survival(intact, kept, problems)
+        kept, frames, problems = _count(copy)
+    return Survival(intact[0], kept, problems, intact[1], frames)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -66,13 +81,14 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--flips", type=int, default=200, help="bytes to damage (one random bit each)")
     parser.add_argument("--seeds", type=int, nargs="+", default=[1, 2, 3])
     args = parser.parse_args(argv)
-    intact = decodable_messages(args.recording)[0]
+    intact = _count(args.recording)[:2]
     worst = 1.0
     for seed in args.seeds:
         result = survival(args.recording, args.flips, seed, intact)
         worst = min(worst, result.share)
         print(f"{args.recording} seed {seed}: {result.kept} of {result.intact} messages read "
-              f"({result.share:.2%}), {result.problems} problems reported")
+              f"({result.share:.2%}); frames {result.kept_frames} of {result.intact_frames}, other messages "
+              f"{result.share_without_frames:.2%}; {result.problems} problems reported")
     print(f"worst: {worst:.2%}")
     return 0
 
