@@ -132,8 +132,11 @@ def test_live_page_shows_frames_pl_and_health_and_reconnects(browser, tmp_path) 
                 assert latest - int(seq) <= 15, f"the page shows track {seq}, the bus is at {latest}"
                 time.sleep(0.3)
             if os.environ.get("HF_UPDATE_SCREENSHOTS"):  # a picture with some history on the curves
-                _wait(lambda: _page(browser, "return document.getElementById('track-seq').textContent") not in "–"
-                      and int(_page(browser, "return document.getElementById('track-seq').textContent")) >= 150, 90, 0.5)
+                def shown_seq() -> int:
+                    text = _page(browser, "return document.getElementById('track-seq').textContent")
+                    return int(text) if text.isdigit() else -1
+
+                _wait(lambda: shown_seq() >= 150, 90, 0.5)
                 browser.save_screenshot(str(DOCS / "viewer-live.png"))
 
             assert _status(browser, "pose") == "ok"
