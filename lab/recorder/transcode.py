@@ -42,11 +42,12 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("target", type=Path)
     parser.add_argument("--codec", choices=("foxglove", "raw"), default="foxglove")
     parser.add_argument("--color", choices=("jpeg", "rgb8"), default="jpeg")
-    parser.add_argument("--jpeg-quality", type=int, default=80)
-    parser.add_argument("--depth", choices=("png", "16UC1"), default="png")
+    parser.add_argument("--jpeg-quality", type=int, default=75)
+    parser.add_argument("--depth", choices=("16UC1", "png"), default="16UC1")
+    parser.add_argument("--compression-level", type=int, default=6, help="zstd level of the chunks (0 = 3)")
     args = parser.parse_args(argv)
     settings = WriterSettings(path=args.target, codec=args.codec, color=args.color, jpeg_quality=args.jpeg_quality,
-                              depth=args.depth)
+                              depth=args.depth, compression_level=args.compression_level)
     start = time.process_time()
     written, skipped = transcode(args.source, args.target, settings)
     seconds = time.process_time() - start

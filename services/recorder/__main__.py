@@ -23,9 +23,11 @@ def build_parser() -> argparse.ArgumentParser:
                         help="foxglove: Foxglove's schemas, readable by any MCAP tool; raw: the bus bytes, byte-exact")
     parser.add_argument("--color", choices=("jpeg", "rgb8"), default="jpeg",
                         help="foxglove codec: colour frames as JPEG or lossless rgb8")
-    parser.add_argument("--jpeg-quality", type=int, default=80, help="foxglove codec: JPEG quality (1-100)")
-    parser.add_argument("--depth", choices=("png", "16UC1"), default="png",
-                        help="foxglove codec: depth as 16-bit PNG or raw 16UC1 (zstd chunks); both lossless")
+    parser.add_argument("--jpeg-quality", type=int, default=75, help="foxglove codec: JPEG quality (1-100)")
+    parser.add_argument("--depth", choices=("16UC1", "png"), default="16UC1",
+                        help="foxglove codec: depth as 16UC1 (zstd chunks) or 16-bit PNG (12 %% smaller, "
+                             "but a damaged byte loses the frame); both lossless")
+    parser.add_argument("--compression-level", type=int, default=6, help="foxglove codec: zstd level (0 = 3)")
     parser.add_argument("--no-view-channels", action="store_true",
                         help="foxglove codec: no box annotations, poses, transforms, routes")
     parser.add_argument("--compression", choices=("auto", "none", "zstd", "lz4"), default="auto",
@@ -41,7 +43,7 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     writer = WriterSettings(path=args.out, codec=args.codec, color=args.color, jpeg_quality=args.jpeg_quality,
-                            depth=args.depth,
+                            depth=args.depth, compression_level=args.compression_level,
                             view_channels=not args.no_view_channels, chunk_size=args.chunk_size,
                             flush_interval_s=args.flush_interval,
                             compression=args.compression, max_bytes=round(args.max_size_mb * 1024 * 1024),

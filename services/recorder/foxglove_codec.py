@@ -159,7 +159,7 @@ def color_image(rgb: np.ndarray, stamp_ns: int, frame_id: str, color: ColorForma
                     step=w * 3, data=np.ascontiguousarray(rgb).tobytes())
 
 
-def depth_image(depth: np.ndarray, stamp_ns: int, frame_id: str, depth_format: DepthFormat = "png") -> Any:
+def depth_image(depth: np.ndarray, stamp_ns: int, frame_id: str, depth_format: DepthFormat = "16UC1") -> Any:
     if depth_format == "png":
         ok, data = cv2.imencode(".png", depth, PNG_DEPTH)
         if not ok:
@@ -172,7 +172,7 @@ def depth_image(depth: np.ndarray, stamp_ns: int, frame_id: str, depth_format: D
 
 
 def message_items(key: str, message: Message, log_time_ns: int, color: ColorFormat = "jpeg",
-                  quality: int = 80, depth: DepthFormat = "png") -> list[Item]:
+                  quality: int = 75, depth: DepthFormat = "16UC1") -> list[Item]:
     """The items that record ``message`` (published on ``key``) exactly, colour aside."""
     if not isinstance(message, RGBDFrame):
         return [Item(key, message.type, to_json(message), log_time_ns)]

@@ -4,9 +4,12 @@ Two layouts (``WriterSettings.codec``):
 
 - ``foxglove`` (default): the well-known schemas, so Foxglove, rerun and any MCAP tool show a
   recording (``services.recorder.foxglove_codec``: JSON messages with their JSON schema, JPEG or
-  raw colour, lossless 16-bit PNG depth (or 16UC1), camera calibration; ``foxglove_view``: box
-  annotations, poses, transforms, routes). Written with foxglove-sdk's MCAP writer, zstd chunks;
-  each depth image gets a chunk of its own, so damage to one loses that frame only. Every message reads
+  raw colour, lossless 16UC1 depth (or 16-bit PNG), camera calibration; ``foxglove_view``: box
+  annotations, poses, transforms, routes). Written with foxglove-sdk's MCAP writer, zstd chunks
+  (level 6); each depth image gets a chunk of its own. Why 16UC1 and not the 12 % smaller PNG:
+  a flipped byte inside a PNG fails its CRC and loses the frame, one inside zstd's literals
+  changes one pixel (measured with ``lab.recorder.damage``: 200 flips lost 134 of 480 frames
+  as PNG, 35 as 16UC1). Every message reads
   back exactly, except colour when it is JPEG.
 - ``raw``: channel topic = the bus key, message encoding ``humanfollow-codec-N``, data = the
   payload bytes exactly as published (byte-exact replays and tests).
@@ -56,15 +59,17 @@ class WriterSettings(BaseModel):
     codec: Literal["foxglove", "raw"] = Field(
         default="foxglove", description="foxglove: well-known schemas (JPEG colour); raw: the bus bytes, byte-exact")
     color: fx.ColorFormat = Field(default="jpeg", description="foxglove codec: colour as JPEG or lossless rgb8")
-    jpeg_quality: int = Field(default=80, ge=1, le=100, description="foxglove codec: JPEG quality of colour frames")
+    jpeg_quality: int = Field(default=75, ge=1, le=100, description="foxglove codec: JPEG quality of colour frames")
     depth: fx.DepthFormat = Field(
-        default="png", description="foxglove codec: depth as 16-bit PNG or as 16UC1 (zstd chunks), both lossless")
+        default="16UC1", description="foxglove codec: depth as 16UC1 (zstd chunks) or 16-bit PNG, both lossless")
     view_channels: bool = Field(
         default=True, description="foxglove codec: also write box annotations, poses, transforms and routes")
     chunk_size: int = Field(default=256 * 1024, gt=0, description="bytes buffered per MCAP chunk before it is written")
     flush_interval_s: float = Field(default=0.05, gt=0, description="max age of unflushed data (lost on SIGKILL)")
     compression: Literal["auto", "none", "zstd", "lz4"] = Field(
         default="auto", description="chunk compression (auto: zstd for foxglove, none for raw)")
+    compression_level: int = Field(default=6, ge=0, le=19,
+                                   description="foxglove codec: zstd level of the chunks (0 = zstd's default, 3)")
     max_bytes: int = Field(default=0, ge=0, description="start a new file after this many bytes (0 = never)")
     max_duration_s: float = Field(default=0.0, ge=0, description="start a new file after this long (0 = never)")
 
@@ -148,7 +153,8 @@ class _FoxgloveFile:
         self._context = foxglove.Context()
         compression = "zstd" if self.settings.compression == "auto" else self.settings.compression
         options = MCAPWriteOptions(compression=_FOXGLOVE_COMPRESSION[compression], profile=PROFILE,
-                                   chunk_size=self.settings.chunk_size, compression_threads=0)
+                                   chunk_size=self.settings.chunk_size, compression_threads=0,
+                                   compression_level=self.settings.compression_level)
         self._writer = foxglove.open_mcap(path, allow_overwrite=True, context=self._context, writer_options=options)
         self._channels: dict[tuple[str, str], foxglove.Channel] = {}
         self._view = FoxgloveView()

@@ -2,9 +2,9 @@
 // project (Apache-2.0, like the rest of it), no libraries, no build step.
 "use strict";
 const PL_COLORS = ["#2ecc40", "#ffa500", "#ff3b30"];
-const STATE_PERIOD_MS = 100, ROUTES_PERIOD_MS = 1000, TIMEOUT_MS = 1500;
+const STATE_PERIOD_MS = 50, ROUTES_PERIOD_MS = 1000, TIMEOUT_MS = 1500;  // state: 20 Hz aimed at
 const $ = (id) => document.getElementById(id);
-let state = null, lastFrameSeq = -1, frameBitmap = null, connected = false;
+let state = null, lastFrameSeq = -1, frameBitmap = null, connected = false, frameInFlight = false;
 window.hfStats = { states: 0, frames: 0 };  // updates drawn, for tests and the cost benchmark
 
 async function fetchWithTimeout(url) {
@@ -22,6 +22,7 @@ function setConnected(up) {
 }
 
 async function pollState() {
+  const started = performance.now();
   try {
     const response = await fetchWithTimeout("state.json");
     if (!response.ok) throw new Error(response.status);
@@ -29,22 +30,32 @@ async function pollState() {
     window.hfStats.states += 1;
     setConnected(true);
     render();
-    if (state.frame && state.frame.seq !== lastFrameSeq) await pollFrame();
+    if (state.frame && state.frame.seq !== lastFrameSeq && !frameInFlight) pollFrame();  // in parallel
   } catch (error) {
     setConnected(false);
   }
-  setTimeout(pollState, STATE_PERIOD_MS);  // keeps trying for ever: the page reconnects by itself
+  // keeps trying for ever: the page reconnects by itself; the period counts from the start
+  setTimeout(pollState, Math.max(0, STATE_PERIOD_MS - (performance.now() - started)));
 }
 
 async function pollFrame() {
-  const response = await fetchWithTimeout("frame.jpg");
-  if (response.status !== 200) return;
-  const seq = Number(response.headers.get("X-Frame-Seq"));
-  const bitmap = await createImageBitmap(await response.blob());
-  if (frameBitmap) frameBitmap.close();
-  frameBitmap = bitmap;
-  lastFrameSeq = seq;
-  window.hfStats.frames += 1;
+  frameInFlight = true;
+  try {
+    const response = await fetchWithTimeout("frame.jpg");
+    if (response.status !== 200) { lastFrameSeq = state.frame.seq; return; }
+    const seq = Number(response.headers.get("X-Frame-Seq"));
+    const bitmap = await createImageBitmap(await response.blob());
+    if (frameBitmap) frameBitmap.close();
+    frameBitmap = bitmap;
+    lastFrameSeq = seq;
+    window.hfStats.frames += 1;
+    drawCamera();
+  } catch (error) {
+    /* shown by the state poll */
+  } finally {
+    frameInFlight = false;
+  }
+  if (state && state.frame && state.frame.seq !== lastFrameSeq) setTimeout(pollFrame, 0);  // a newer one came
 }
 
 async function pollRoutes() {

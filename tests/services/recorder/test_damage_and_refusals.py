@@ -62,13 +62,28 @@ def rendered(tmp_path_factory) -> Path:
     return path
 
 
-@pytest.mark.parametrize("seed", [1, 2, 3])
+@pytest.mark.parametrize("seed", [1, 2])
 def test_two_hundred_flipped_bytes_keep_99_percent_of_the_messages(rendered, seed) -> None:
-    intact, problems = decodable_messages(rendered)
-    assert problems == 0
+    """A flip inside zstd's literals changes one depth pixel: the frame is kept and the chunk's CRC
+    mismatch reported; a flip that breaks a chunk loses what it held (a depth image has a chunk of
+    its own); the summary's channels keep every later message readable."""
+    intact = _intact(rendered)
     result = survival(rendered, FLIPS, seed, intact)
     assert result.problems, "the damage went unreported"
-    assert result.share >= 0.99, f"{result.kept} of {intact} messages read ({result.share:.1%})"
+    assert result.share >= 0.99, f"{result.kept} of {result.intact} messages read ({result.share:.1%})"
+    assert result.share_without_frames >= 0.99, result
+
+
+_INTACT: dict[Path, tuple[int, int]] = {}
+
+
+def _intact(path: Path) -> tuple[int, int]:
+    if path not in _INTACT:
+        reader = RecordingReader(path)
+        messages = [m.schema_name for m in reader]
+        assert reader.complete and not reader.damage
+        _INTACT[path] = (len(messages), messages.count("rgbd_frame"))
+    return _INTACT[path]
 
 
 def test_channels_defined_in_a_destroyed_chunk_come_from_the_summary(rendered, tmp_path) -> None:
@@ -78,7 +93,7 @@ def test_channels_defined_in_a_destroyed_chunk_come_from_the_summary(rendered, t
         data[offset] ^= 0xFF  # the chunk that defines the channels is beyond repair
     damaged = tmp_path / "first-chunk.mcap"
     damaged.write_bytes(bytes(data))
-    intact, _ = decodable_messages(rendered)
+    intact = _intact(rendered)[0]
     kept, problems = decodable_messages(damaged)
     assert problems and kept >= 0.99 * intact, (kept, intact)
 

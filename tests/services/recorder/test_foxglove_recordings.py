@@ -61,7 +61,7 @@ def test_every_channel_is_in_a_foxglove_schema_and_every_message_decodes(recordi
     assert decoded == sum(summary.statistics.channel_message_counts.values())
     keys = "humanfollow/robot1/"
     expected = {f"{keys}camera/frame": "rgbd_frame", f"{keys}camera/frame/color": "foxglove.CompressedImage",
-                f"{keys}camera/frame/depth": "foxglove.CompressedImage",
+                f"{keys}camera/frame/depth": "foxglove.RawImage",
                 f"{keys}camera/frame/calibration": "foxglove.CameraCalibration",
                 f"{keys}tracker/track": "target_track", f"{keys}tracker/track/annotations": "foxglove.ImageAnnotations",
                 f"{keys}slam/pose": "robot_pose", f"{keys}slam/pose/pose": "foxglove.PoseInFrame",

@@ -156,3 +156,53 @@ def test_live_page_shows_frames_pl_and_health_and_reconnects(browser, tmp_path) 
                          40, 0.2), "the page did not reconnect to the restarted viewer"
     finally:
         launcher.terminate(timeout=20.0)
+
+
+def test_the_page_redraws_at_10_hz_or_more(browser) -> None:
+    """The in-process viewer fed 30 frames/s with a track each: the page draws >= 10 new states and
+    camera frames a second (best 2 s window of five, so a moment of load elsewhere does not decide)."""
+    from services.viewer.service import ViewerSettings, run_viewer
+    from shared.membus import MemoryBus
+    from shared.runtime import Counters
+
+    from .conftest import publish, scripted_run
+
+    bus = MemoryBus()
+    stopping = threading.Event()
+    ports: list[tuple[int, int | None]] = []
+    viewer = threading.Thread(target=run_viewer, daemon=True,
+                              args=(bus, ViewerSettings(http_port=0, foxglove=False), stopping, Counters(),
+                                    lambda *p: ports.append(p)))
+    viewer.start()
+    assert _wait(lambda: ports, 10)
+    messages = scripted_run(bus, 1.0)
+    frames = [i for i, (_, m) in enumerate(messages) if m.type == "rgbd_frame"]
+
+    def feed() -> None:
+        while not stopping.is_set():
+            for start, end in zip(frames, frames[1:] + [len(messages)]):
+                if stopping.is_set():
+                    return
+                publish(bus, messages[start:end])
+                time.sleep(1 / 30)
+
+    feeder = threading.Thread(target=feed, daemon=True)
+    feeder.start()
+    try:
+        browser.get(f"http://127.0.0.1:{ports[0][0]}/")
+        assert _wait(lambda: _page(browser, "return window.hfStats.frames") > 0, 20)
+        best = (0.0, 0.0)
+        for _ in range(5):
+            before = _page(browser, "return Object.assign({}, window.hfStats)")
+            start = time.monotonic()
+            time.sleep(2.0)
+            after = _page(browser, "return Object.assign({}, window.hfStats)")
+            seconds = time.monotonic() - start
+            rates = ((after["states"] - before["states"]) / seconds, (after["frames"] - before["frames"]) / seconds)
+            best = max(best, rates)
+        assert best[0] >= 10 and best[1] >= 10, f"states {best[0]:.1f}/s, camera frames {best[1]:.1f}/s"
+    finally:
+        stopping.set()
+        feeder.join(10)
+        viewer.join(10)
+        bus.close()
