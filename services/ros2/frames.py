@@ -4,7 +4,7 @@ Colour and depth arrive as separate messages; a frame is made when a colour and 
 have header stamps within ``pair_tolerance_s`` of each other (a RealSense driver gives both the
 same stamp), with the intrinsics of the newest ``CameraInfo`` (``K``). Messages are kept raw
 until paired, so an unpaired image is never decoded. Pixels go through the decoders of
-``services.camera.rosbag`` (the bag source), so a topic and a bag give the same arrays. Without a
+``shared.rosimage`` (as the bag source does), so a topic and a bag give the same arrays. Without a
 depth topic, colour frames go out alone. Until a CameraInfo arrives no frame is made: guessed
 intrinsics would put the person in the wrong place.
 """
@@ -16,10 +16,10 @@ from collections import deque
 from collections.abc import Callable
 from dataclasses import dataclass
 
-from services.camera.rosbag import colour_to_rgb, depth_to_mm
 from services.ros2 import cdr
 from services.ros2.mapping import ns_of
 from services.ros2.rejects import RosInputError
+from shared.rosimage import colour_to_rgb, depth_to_mm
 from shared.schemas import CameraIntrinsics, RGBDFrame
 
 COLOUR_ENCODINGS = ("rgb8", "bgr8", "rgba8", "bgra8", "mono8")
