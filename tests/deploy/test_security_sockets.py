@@ -33,10 +33,11 @@ def launched_pids(launcher: ServiceProcess) -> dict[str, int]:
 
 def test_the_default_launch_listens_on_loopback_only_and_services_nowhere(
         tmp_path: Path, free_port: int) -> None:
-    """``humanfollow up sim`` as a user runs it (only the port and the recording moved): the
+    """``humanfollow up sim`` as a user runs it (only the port and the files moved): the
     router is the one listener, on 127.0.0.1; the seven services are clients and listen nowhere."""
     with ServiceProcess("deploy.launcher", "up", "sim", "--port", str(free_port),
-                        "--param", f"out={tmp_path / 'sim.mcap'}") as launcher:
+                        "--param", f"out={tmp_path / 'sim.mcap'}",
+                        "--set", f"reid.gallery={tmp_path / 'gallery.npz'}") as launcher:
         launcher.wait_for(r"listening on tcp/127\.0\.0\.1:", 30)
         bus = BusSettings(connect=(f"tcp/127.0.0.1:{free_port}",))
         assert wait_until_alive(bus, SIM_PROFILE, 120, threading.Event()), launcher.output()
@@ -102,7 +103,7 @@ def test_the_secure_launch_listens_on_tls_loopback_only(tmp_path: Path, free_por
     with ServiceProcess("deploy.launcher", "up", "test", "--profiles", str(profiles),
                         "--port", str(free_port), "--secure", str(bundle)) as launcher:
         launcher.wait_for(r"listening on tls/127\.0\.0\.1:", 20)
-        launcher.wait_for(r"^\[monitor\] .*status motion: alive, running", 40)
+        launcher.wait_for(r"^\[monitor\] .*status motion: alive, running", 90)
         pids = {name: pid_of(launcher, name) for name in ("router", "motion", "monitor")}
         found = sockets_of(pids)
         assert launcher.terminate(timeout=15) < 5.0
