@@ -153,3 +153,40 @@ def test_grey_frames_and_bad_input() -> None:
         tracker.initialize(frames[0], (10, 10, 0, 20))
     with pytest.raises(ValueError):
         tracker.initialize(frames[0].astype(np.float32), (10, 10, 20, 20))
+
+
+def test_scale_samples_reused_only_when_identical(monkeypatch) -> None:
+    """Learning reuses the scale samples of this frame's estimate; the boxes are those of recomputing."""
+    from services.tracker.eco import scale_filter
+
+    background, target = textures(1)
+    frames = [render(background, target, (160.0 + 10 * np.sin(i / 9), 120.0), 1.0 + 0.3 * min(i / 30.0, 1.0))
+              for i in range(41)]
+    box = (136.0, 96.0, 48.0, 48.0)
+    computed = []
+    original = scale_filter.ScaleFilter.samples
+    original_once = scale_filter.ScaleFilter._samples_once
+
+    def counting(self, *args):
+        computed.append(1)
+        return original(self, *args)
+
+    monkeypatch.setattr(scale_filter.ScaleFilter, "samples", counting)
+    reused = [r.box for r in run(frames, box)]
+    calls_with_reuse = len(computed)
+    monkeypatch.setattr(scale_filter.ScaleFilter, "_samples_once",
+                        lambda self, image, centre, base, scale, reuse: self.samples(image, centre, base, scale))
+    computed.clear()
+    assert [r.box for r in run(frames, box)] == reused
+    assert len(computed) == 1 + 2 * 40 > calls_with_reuse  # fewer extractions, same result
+
+    monkeypatch.setattr(scale_filter.ScaleFilter, "_samples_once", original_once)
+    tracker = EcoTracker(EcoSettings())
+    tracker.initialize(frames[0], box)
+    frame = frames[1].copy()
+    tracker.track(frame)  # estimate keeps its samples; the frame is not learned
+    frame[:] = frames[5]  # the caller reuses its buffer for the next frame
+    tracker.track(frame, estimate_scale=False)
+    computed.clear()
+    tracker.learn()
+    assert len(computed) == 1  # a kept sample of an earlier frame is never reused

@@ -9,10 +9,11 @@ response is upsampled in the Fourier domain to the interpolated scale grid (33 s
 
 from __future__ import annotations
 
+import cv2
 import numpy as np
 
 from .features.fhog import fhog_batch
-from .patches import warp_patch
+from .patches import crop_replicate, crop_window, warp_patch
 from .settings import EcoSettings
 
 
@@ -53,17 +54,58 @@ class ScaleFilter:
         self.basis: np.ndarray | None = None
         self.numerator_f: np.ndarray | None = None
         self.denominator_f: np.ndarray | None = None
+        # the samples of the last ``estimate``: ``update`` on the same frame at an unchanged
+        # scale and position (most frames) needs exactly these again
+        self._last: tuple[np.ndarray, tuple, tuple, float, np.ndarray] | None = None
+
+    def new_frame(self) -> None:
+        """Forget the samples kept from the last ``estimate`` (a new frame has come)."""
+        self._last = None
+
+    def _samples_once(self, image: np.ndarray, centre: tuple[float, float], base_size: tuple[float, float],
+                      scale: float, reuse: bool) -> np.ndarray:
+        """``samples``; ``update`` reuses those of this frame's ``estimate`` when the arguments match."""
+        last, self._last = self._last, None
+        if (reuse and last is not None and last[0] is image and last[1] == tuple(centre)
+                and last[2] == tuple(base_size) and last[3] == scale):
+            return last[4]
+        sample = self.samples(image, centre, base_size, scale)
+        if not reuse:
+            self._last = (image, tuple(centre), tuple(base_size), scale, sample)
+        return sample
 
     def samples(self, image: np.ndarray, centre: tuple[float, float], base_size: tuple[float, float],
                 scale: float) -> np.ndarray:
         """(d, n) fHOG columns of the target region at every filter scale (sub-pixel exact boxes)."""
         patches = np.empty((len(self.size_factors), *self.model_size, image.shape[2] if image.ndim == 3 else 1),
                            np.uint8)
+        if self.settings.scale_area_prefilter:
+            image, centre, base_size = self._shrunk_region(image, centre, base_size, scale)
         for k, factor in enumerate(self.size_factors):
             size = (max(base_size[0] * scale * factor, 2.0), max(base_size[1] * scale * factor, 2.0))
             patches[k] = warp_patch(image, centre, size, self.model_size).reshape(patches.shape[1:])
         features = fhog_batch(patches, self.settings.scale_hog_cell_size)
         return features.reshape(len(patches), -1).T.astype(np.float64)
+
+    def _shrunk_region(self, image: np.ndarray, centre: tuple[float, float], base_size: tuple[float, float],
+                       scale: float) -> tuple[np.ndarray, tuple[float, float], tuple[float, float]]:
+        """The region of every scale sample, area-averaged so the target at ``scale`` is model-sized.
+
+        The bilinear warps then shrink by at most the scale factors themselves (1.02^8): warping
+        a large box straight to the small model size would skip pixels (aliasing).
+        """
+        size = (base_size[0] * scale, base_size[1] * scale)
+        shrink = (self.model_size[0] / size[0], self.model_size[1] / size[1])
+        if shrink[0] >= 1.0 and shrink[1] >= 1.0:
+            return image, centre, base_size
+        reach = float(self.size_factors.max()) + 0.1
+        top, left, height, width = crop_window(centre, (size[0] * reach + 4, size[1] * reach + 4))
+        region = crop_replicate(image, top, left, height, width)
+        out_h = max(round(height * min(shrink[0], 1.0)), 1)
+        out_w = max(round(width * min(shrink[1], 1.0)), 1)
+        region = cv2.resize(region, (out_w, out_h), interpolation=cv2.INTER_AREA)
+        fy, fx = out_h / height, out_w / width
+        return region, ((centre[0] - top) * fy, (centre[1] - left) * fx), (base_size[0] * fy, base_size[1] * fx)
 
     def _project(self, basis: np.ndarray, sample: np.ndarray) -> np.ndarray:
         return np.fft.fft((basis.T @ sample) * self.window[None, :], axis=1)
@@ -72,7 +114,7 @@ class ScaleFilter:
                scale: float) -> None:
         """Learn from the target at ``centre`` and the current ``scale``."""
         lr = self.settings.scale_learning_rate
-        sample = self.samples(image, centre, base_size, scale)
+        sample = self._samples_once(image, centre, base_size, scale, reuse=True)
         first = self.numerator_sample is None
         self.numerator_sample = sample if first else (1 - lr) * self.numerator_sample + lr * sample
         self.basis = np.linalg.qr(self.numerator_sample)[0]
@@ -86,10 +128,17 @@ class ScaleFilter:
         """Scale change factor of the target at ``centre`` relative to ``scale``."""
         if self.basis is None or self.numerator_f is None or self.denominator_f is None:
             raise RuntimeError("scale filter used before update()")
-        sample_f = self._project(self.basis, self.samples(image, centre, base_size, scale))
+        sample_f = self._project(self.basis, self._samples_once(image, centre, base_size, scale, reuse=False))
         response_f = np.sum(self.numerator_f * sample_f, axis=0) / (self.denominator_f + self.settings.scale_lambda)
         response = np.real(np.fft.ifft(resize_spectrum(response_f, len(self.interp_exponents))))
         # the maximum on the interpolated grid; no sub-step refinement: a parabola through
         # noisy neighbours lets the scale creep every frame (measured: lower OTB success)
         best = int(np.argmax(response))
-        return float(self.settings.scale_step ** self.interp_exponents[best])
+        exponent = self.interp_exponents[best]
+        if self.settings.scale_parabolic_refinement:
+            n = len(response)
+            left, centre, right = response[(best - 1) % n], response[best], response[(best + 1) % n]
+            curvature = left - 2.0 * centre + right
+            if curvature < 0:
+                exponent += float(np.clip(0.5 * (left - right) / curvature, -0.5, 0.5))
+        return float(self.settings.scale_step ** exponent)

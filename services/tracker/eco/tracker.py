@@ -146,6 +146,7 @@ class EcoTracker:
         if not self.initialized:
             raise RuntimeError("track() before initialize()")
         image = self._prepare(image)
+        self.scale_filter.new_frame()
         blocks, centre, pixel_scale = self._features(image, self.position, self.scale)
         t0 = time.process_time()
         sample = self.layout.assemble([self._spectrum(project(b, p), i)
