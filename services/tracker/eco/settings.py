@@ -94,6 +94,17 @@ class EcoSettings(BaseModel):
     scale_model_max_area: float = Field(
         32.0 * 16.0, gt=0, description="Maximum area (pixels^2) of the resampled target in scale samples.")
     scale_hog_cell_size: int = Field(4, ge=2, description="fHOG cell size of the scale samples.")
+    scale_parabolic_refinement: bool = Field(
+        False,
+        description="Refine the scale maximum by a parabola through its two interpolated neighbours (the fDSST "
+                    "ports' do_poly_interp). Off: on the nine OTB targets it moved single targets by up to 0.08 "
+                    "either way (Bolt, Soccer up; Jogging-2, Football1 down) without a consistent gain "
+                    "(docs/tracker.md, settings table).")
+    scale_area_prefilter: bool = Field(
+        False,
+        description="Area-average the region of the scale samples to the model size before the 17 bilinear warps "
+                    "(the reference resizes with area averaging; a direct bilinear warp of a large box skips "
+                    "pixels). Off: no consistent change on the nine OTB targets (docs/tracker.md).")
     scale_lambda: float = Field(1e-2, gt=0, description="Regularisation of the scale filter denominator.")
 
     # --- runtime ------------------------------------------------------------------------------
