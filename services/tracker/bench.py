@@ -56,8 +56,14 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     parser.add_argument("--out", type=Path, default=Path("reports/tracker-bench"), help="output folder")
     parser.add_argument("--threads", type=int, default=1, help="BLAS/OpenCV threads for every tracker")
     parser.add_argument("--no-opencv", action="store_true", help="run only ECO-HC")
+    parser.add_argument("--set", dest="overrides", action="append", default=[], metavar="FIELD=VALUE",
+                        help="an EcoSettings field for this run, repeatable (e.g. scale_parabolic_refinement=true)")
     parser.add_argument("--profile", action="store_true", help="print the ECO per-stage profile and a cProfile listing")
     args = parser.parse_args(argv)
+    try:
+        args.settings = eco_settings(args.overrides, args.threads)
+    except ValueError as error:
+        parser.error(f"--set: {error}")
     if not args.otb.is_dir():
         parser.error(f"--otb {args.otb}: not a folder")
     available = discover(args.otb)
@@ -70,6 +76,20 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     return args
 
 
+def eco_settings(overrides: list[str], threads: int) -> EcoSettings:
+    """EcoSettings with ``FIELD=VALUE`` overrides (VALUE read as JSON, else as a string)."""
+    values: dict[str, object] = {}
+    for item in overrides:
+        field, sep, text = item.partition("=")
+        if not sep or field not in EcoSettings.model_fields:
+            raise ValueError(f"{item!r}: expected FIELD=VALUE with an EcoSettings field")
+        try:
+            values[field] = json.loads(text)
+        except json.JSONDecodeError:
+            values[field] = text
+    return EcoSettings(**values, num_threads=threads)
+
+
 def tracker_slug(tracker: str) -> str:
     """File-name form of a tracker's label: "ECO-HC (ours)" -> "ECO-HC", "OpenCV CSRT" -> "CSRT"."""
     return tracker.replace(" (ours)", "").replace("OpenCV ", "").replace(" ", "_")
@@ -79,7 +99,7 @@ def main(argv: list[str] | None = None) -> int:
     args = parse_args(argv)
     logging.basicConfig(level=logging.INFO, format="%(message)s")
     pin_threads(args.threads)
-    settings = EcoSettings(num_threads=args.threads)
+    settings = args.settings
     kinds = [] if args.no_opencv else ["CSRT", "KCF"]
     for kind in list(kinds):
         if not opencv_available(kind):
