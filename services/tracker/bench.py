@@ -52,7 +52,7 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     parser.add_argument("--otb", type=Path, required=True, help="an OTB-layout folder (one folder a sequence)")
     parser.add_argument("--sequence", "--sequences", dest="sequences", nargs="+", action="extend", default=[],
                         metavar="NAME[=FOLDER:TRUTHFILE[:FIRST]]",
-                        help="targets to run, repeatable (default: every target in --otb)")
+                        help="targets to run, repeatable; OTB100 for the whole list (default: every target in --otb)")
     parser.add_argument("--out", type=Path, default=Path("reports/tracker-bench"), help="output folder")
     parser.add_argument("--threads", type=int, default=1, help="BLAS/OpenCV threads for every tracker")
     parser.add_argument("--no-opencv", action="store_true", help="run only ECO-HC")
@@ -71,6 +71,9 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
         args.targets = [t for spec in args.sequences for t in parse_sequence(spec, args.otb, available)] or available
     except ValueError as error:
         parser.error(str(error))
+    names = [t.name for t in args.targets]
+    if len(set(names)) < len(names):
+        parser.error(f"a target named twice in {names}: each gets one result file")
     if not args.targets:
         parser.error(f"no OTB sequence (a folder with img/ and groundtruth_rect*.txt) in {args.otb}")
     return args
@@ -83,6 +86,8 @@ def eco_settings(overrides: list[str], threads: int) -> EcoSettings:
         field, sep, text = item.partition("=")
         if not sep or field not in EcoSettings.model_fields:
             raise ValueError(f"{item!r}: expected FIELD=VALUE with an EcoSettings field")
+        if field == "num_threads":
+            raise ValueError("threads are set by --threads")
         try:
             values[field] = json.loads(text)
         except json.JSONDecodeError:

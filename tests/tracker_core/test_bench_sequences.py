@@ -97,6 +97,8 @@ def test_cli_default_is_every_discovered_target(otb: Path, tmp_path: Path) -> No
         bench.parse_args(["--otb", str(otb), "--sequence", "Nope"])
     with pytest.raises(SystemExit):
         bench.parse_args(["--otb", str(tmp_path / "absent")])
+    with pytest.raises(SystemExit):
+        bench.parse_args(["--otb", str(otb), "--sequence", "Walk", "walk"])
 
 
 def test_cli_settings_overrides(otb: Path) -> None:
@@ -105,6 +107,6 @@ def test_cli_settings_overrides(otb: Path) -> None:
     settings = args.settings
     assert settings.scale_parabolic_refinement is True and settings.output_sigma_factor == 0.0714
     assert settings.num_threads == 1 and settings.learning_rate == bench.EcoSettings().learning_rate
-    for bad in ("no_such_field=1", "learning_rate", "learning_rate=2", "num_samples=many"):
+    for bad in ("no_such_field=1", "learning_rate", "learning_rate=2", "num_samples=many", "num_threads=2"):
         with pytest.raises(SystemExit):
             bench.parse_args(["--otb", str(otb), "--set", bad])
