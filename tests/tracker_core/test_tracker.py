@@ -190,3 +190,17 @@ def test_scale_samples_reused_only_when_identical(monkeypatch) -> None:
     computed.clear()
     tracker.learn()
     assert len(computed) == 1  # a kept sample of an earlier frame is never reused
+
+
+def test_scale_options_still_estimate_a_1_3_change() -> None:
+    """The measured-but-off scale options (parabola, area pre-filter) work: same 1.3x within 5 %."""
+    background, target = textures(1)
+    scales = [1.0 + 0.3 * min(i / 60.0, 1.0) for i in range(81)]
+    frames = [render(background, target, (160.0 + 10 * np.sin(i / 9), 120.0), s) for i, s in enumerate(scales)]
+    settings = EcoSettings(scale_parabolic_refinement=True, scale_area_prefilter=True, scale_model_max_area=256.0)
+    tracker = EcoTracker(settings)
+    tracker.initialize(frames[0], (136.0, 96.0, 48.0, 48.0))
+    for frame in frames[1:]:
+        result = tracker.track(frame)
+        tracker.learn()
+    assert abs(result.scale / 1.3 - 1.0) < 0.05, f"estimated scale {result.scale:.3f}"
