@@ -1,14 +1,24 @@
 # humanfollow in containers: one container per process, a Zenoh router in the middle.
 #
-#   docker compose --profile sim up --build        # the whole system on the simulator
-#   docker compose --profile robot up -d           # the real robot (RealSense camera)
-#   HF_RECORDING=/data/walk.mcap docker compose --profile replay up
+#   docker compose --profile sim up --build --exit-code-from sim   # the simulator's scenario, to its end
+#   docker compose --profile robot up -d                          # the real robot (RealSense camera)
+#   HF_RECORDING=/data/walk.mcap docker compose --profile replay up --exit-code-from replay
+#
+# Accepted by Compose v2 and by Compose 1.29 (Debian's docker-compose): so no top-level `name:`;
+# the project is named after the folder, or COMPOSE_PROJECT_NAME. `./run docker-test` builds the
+# image, runs the sim profile to its end and checks the closed-loop figures (docs/deploy.md).
 #
 # Compose profiles match the launcher profiles of deploy/profiles.yaml (`humanfollow up sim`
 # runs the same services with the same commands, without Docker); tests/deploy checks that.
 # Every service's command is its console entry point (== its folder under services/ == its
 # compose service name). Endpoints come from the environment (HF_ZENOH_*, see shared/settings.py).
-name: humanfollow
+#
+# Settings from the environment (or an .env file next to this one):
+#   HF_ROUTER_BIND   host address the router's port is published on (default 127.0.0.1: this
+#                    machine only; 0.0.0.0 exposes it on every interface, see docs/deploy.md)
+#   HF_ROUTER_PORT   host port of the router (default 7447)
+#   HF_SCENARIO, HF_SIM_PACING   the simulator's scenario and pacing (--realtime, --lockstep)
+#   HF_IMAGE_EXTRAS  optional dependency groups built into the image (realsense)
 
 x-humanfollow: &humanfollow
   image: humanfollow:0.1.0
@@ -16,6 +26,7 @@ x-humanfollow: &humanfollow
     context: .
     dockerfile: deploy/Dockerfile
     args:
+      BASE: ${HF_IMAGE_BASE:-python:3.11-slim}
       EXTRAS: ${HF_IMAGE_EXTRAS:-}
   environment:
     HF_ZENOH_MODE: client
@@ -30,42 +41,61 @@ x-humanfollow: &humanfollow
   ipc: "service:router"           # one /dev/shm for all: frames can go by Zenoh shared memory
   stop_signal: SIGTERM
   stop_grace_period: 5s           # services stop within 2 s on SIGTERM; SIGKILL after 5 s
+  # Zenoh locks its shared-memory pools in RAM (32 MiB per process publishing frames): with
+  # Docker's default limit (64 KiB or 8 MiB) creating them fails and frames go as bytes.
+  ulimits:
+    memlock: -1
   volumes:
     - recordings:/data
 
-# The healthcheck: does the service's liveliness token show on the bus (deploy/healthcheck.py)?
+# The healthcheck (deploy/healthcheck.py): the service is on the bus and doing its work.
+# A 10 s interval: each check is a short Zenoh client session, a few hundred ms of CPU.
 x-healthcheck: &healthcheck
-  interval: 30s
-  timeout: 10s
+  interval: 10s
+  timeout: 8s
   retries: 3
-  start_period: 30s
+  start_period: 60s
 
 services:
   router:
-    image: eclipse/zenoh:1.10.2    # same Zenoh version as the eclipse-zenoh Python package
-    command: ["-c", "/etc/humanfollow/router.json5"]
+    # The project's own image runs the Zenoh router (deploy/router.py, the eclipse-zenoh wheel in
+    # router mode): the same Zenoh version as every service, and no other image to pull.
+    <<: *humanfollow
+    # Inside the container it listens on all of the container's interfaces; on the host only
+    # the published port below is reachable.
+    command: ["router", "--config", "/etc/humanfollow/router.json5", "--listen", "tcp/0.0.0.0:7447"]
     volumes:
       - ./deploy/zenoh/router.json5:/etc/humanfollow/router.json5:ro
     ports:
-      - "7447:7447/tcp"           # processes on the host can join: --mode client --connect tcp/127.0.0.1:7447
+      # processes on the host join with --mode client --connect tcp/127.0.0.1:7447
+      - "${HF_ROUTER_BIND:-127.0.0.1}:${HF_ROUTER_PORT:-7447}:7447/tcp"
     environment:
-      RUST_LOG: ${HF_ROUTER_LOG:-info}
+      HF_LOG_LEVEL: ${HF_LOG_LEVEL:-INFO}
+      RUST_LOG: ${HF_ROUTER_LOG:-warn}
+    depends_on: {}
     restart: unless-stopped
-    init: true
     # The services share this container's IPC namespace, so its /dev/shm holds their Zenoh
-    # shared-memory pools (32 MiB per process publishing arrays: shared/shmpool.py). Where
-    # shared memory cannot be used, Zenoh sends the bytes over the link instead.
+    # shared-memory pools (32 MiB per process publishing arrays: shared/shmpool.py). Docker's
+    # default of 64 MiB is too small for the frame pools (shm_open fails with ENOMEM and frames
+    # fall back to bytes). Where shared memory cannot be used, Zenoh sends the bytes instead.
     ipc: shareable
-    shm_size: 256m
-    # The image's entrypoint runs zenohd with this command. No healthcheck here: every
-    # service's healthcheck opens its session through this router, so a dead router already
-    # shows as every service unhealthy.
+    shm_size: 512m
+    # No healthcheck here: every service's healthcheck opens its session through this router,
+    # so a dead router already shows as every service unhealthy.
 
   sim:
     <<: *humanfollow
-    command: ["sim", "--scenario", "short_disappearance", "--realtime"]
+    command: ["sim", "--scenario", "${HF_SCENARIO:-short_disappearance}", "${HF_SIM_PACING:---realtime}"]
     restart: on-failure          # a finished scenario (exit 0) is not restarted
     profiles: [sim]
+    # The frame source starts last, once the services it feeds are up (as the launcher does).
+    depends_on:
+      router: {condition: service_started}
+      tracker: {condition: service_healthy}
+      reid: {condition: service_healthy}
+      motion: {condition: service_healthy}
+      pose: {condition: service_healthy}
+      recorder: {condition: service_healthy}
     healthcheck:
       <<: *healthcheck
       test: ["CMD", "python", "-m", "deploy.healthcheck", "sim"]
@@ -75,7 +105,7 @@ services:
     command: ["camera", "--source", "realsense"]
     profiles: [robot]
     devices:
-      - /dev/bus/usb:/dev/bus/usb  # the RealSense is a USB device
+      - /dev/bus/usb:/dev/bus/usb  # the RealSense is a USB device (udev rules: docs/deploy.md)
     healthcheck:
       <<: *healthcheck
       test: ["CMD", "python", "-m", "deploy.healthcheck", "camera"]
@@ -85,6 +115,12 @@ services:
     command: ["replay", "${HF_RECORDING:-/data/recording.mcap}", "--lockstep"]
     restart: on-failure          # the end of the recording (exit 0) is not restarted
     profiles: [replay]
+    depends_on:
+      router: {condition: service_started}
+      tracker: {condition: service_healthy}
+      reid: {condition: service_healthy}
+      pose: {condition: service_healthy}
+      recorder: {condition: service_healthy}
     healthcheck:
       <<: *healthcheck
       test: ["CMD", "python", "-m", "deploy.healthcheck", "replay"]

@@ -1,0 +1,172 @@
+"""``./run docker-test``: build the image and run the sim profile in containers, to its end, and check it.
+
+    ./run docker-test                         # engine, base, image, clean run, crash run, robot image
+    ./run docker-test --no-crashes --no-robot # the clean run only
+    ./run docker-test --scenario distractor --keep-report reports/docker
+
+On a machine with Docker it uses the running engine; with only Debian's packages it installs
+``docker.io`` and ``docker-compose`` with apt and starts a private ``dockerd`` (deploy/docker_engine.py).
+
+1. The image: ``deploy/Dockerfile`` from ``python:3.11-slim``, or from a Debian 12 base built here
+   with debootstrap where no registry is reachable; pip gets the host's CA bundle as a build
+   secret. Build time and image size are printed.
+2. The clean run: ``docker compose --profile sim up`` with the simulator ``--lockstep`` (as
+   ``./run demo``); the scenario's end ends the run. A service that crashes, restarts or turns
+   unhealthy turns the run red, by name. The recording is taken from the volume and the report
+   builder's closed-loop figures are checked against the goals of ``./run demo``'s table.
+3. The crash run: the tracker, motion and the router each SIGKILLed in turn while the robot
+   follows; each must be restarted by its restart policy and the robot must follow again.
+   (``docker kill`` itself is a manual stop to Docker, which then ignores the restart policy: so
+   the service's processes are killed inside the container, as a crash or the OOM killer does.)
+4. The robot image (``EXTRAS=realsense``) builds and its camera says that no device is connected.
+
+Every container, network and volume made here is removed, and a dockerd started here is stopped.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import logging
+import os
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+from pydantic import BaseModel, ConfigDict, Field
+
+from deploy.docker_compose_run import ComposeRun, RunFailed
+from deploy.docker_engine import Engine, EngineSettings, run
+from deploy.docker_figures import check_goals, crash_figures, goals_table
+
+LOG = logging.getLogger("docker-test")
+ROOT = Path(__file__).resolve().parents[1]
+IMAGE = "humanfollow:0.1.0"
+ROBOT_IMAGE = "humanfollow:0.1.0-realsense"
+REPORT_MODULE = "services.report"
+"""The report builder run on the recording taken from the volume (on this machine's venv)."""
+CRASHED = ("tracker", "motion", "router")
+HOST_CA_BUNDLE = Path("/etc/ssl/certs/ca-certificates.crt")
+
+
+class DockerTestSettings(BaseModel):
+    model_config = ConfigDict(frozen=True, extra="forbid")
+
+    scenario: str = Field(description="simulator scenario of the clean run")
+    crash_scenario: str = Field(description="simulator scenario of the crash run (long enough for three restarts)")
+    crashes: bool = Field(description="run the crash run")
+    robot: bool = Field(description="build the realsense image and start its camera")
+    report_dir: Path | None = Field(description="keep the reports and recordings here (default: a temporary folder)")
+    pip_cert: Path | None = Field(description="CA bundle given to pip at build time only")
+    timeout_s: float = Field(gt=0, description="longest a run may take, wall clock")
+
+
+def build_images(engine: Engine, settings: DockerTestSettings) -> dict[str, float]:
+    base = engine.base_image()
+    LOG.info("building %s from %s", IMAGE, base)
+    figures = {"build_s": engine.build(IMAGE, base, pip_cert=settings.pip_cert)}
+    figures["size_mb"] = engine.image_size_mb(IMAGE)
+    LOG.info("image %s: %.0f MB, built in %.0f s", IMAGE, figures["size_mb"], figures["build_s"])
+    if settings.robot:
+        figures["robot_build_s"] = engine.build(ROBOT_IMAGE, base, extras="realsense", pip_cert=settings.pip_cert)
+        figures["robot_size_mb"] = engine.image_size_mb(ROBOT_IMAGE)
+        LOG.info("image %s: %.0f MB, built in %.0f s", ROBOT_IMAGE, figures["robot_size_mb"], figures["robot_build_s"])
+    return figures
+
+
+def report(recording: Path, out: Path) -> dict:
+    """The report builder's figures of ``recording`` (its metrics.json); prints its table."""
+    built = subprocess.run([sys.executable, "-m", REPORT_MODULE, str(recording), "--out", str(out)],
+                           cwd=ROOT, check=False)
+    if built.returncode != 0:
+        raise RunFailed(f"the report builder failed on {recording} (exit code {built.returncode})")
+    return json.loads((out / "metrics.json").read_text())
+
+
+def clean_run(engine: Engine, settings: DockerTestSettings, work: Path) -> dict:
+    with ComposeRun(engine, ROOT, f"hfdt{os.getpid()}a", settings.scenario, work / "clean") as compose:
+        compose.up()
+        compose.wait_for_sim(settings.timeout_s)
+        recording = compose.stop_and_take_recording()
+        LOG.info("clean run: the sim profile ran %s to its end in %.0f s", settings.scenario, compose.sim_wall_s)
+    metrics = report(recording, work / "clean" / settings.scenario)
+    problems = check_goals(metrics)
+    sys.stdout.write(goals_table(metrics))
+    if problems:
+        raise RunFailed("the closed-loop figures miss their goals:\n- " + "\n- ".join(problems))
+    return metrics
+
+
+def crash_run(engine: Engine, settings: DockerTestSettings, work: Path) -> list[dict]:
+    with ComposeRun(engine, ROOT, f"hfdt{os.getpid()}b", settings.crash_scenario, work / "crash") as compose:
+        compose.up()
+        compose.wait_until_following(timeout_s=120.0)
+        kills = []
+        for service in CRASHED:
+            kills.append(compose.crash(service))
+            compose.wait_until_following(timeout_s=60.0, after=kills[-1].restarted_at)
+            time.sleep(5.0)
+        compose.wait_for_sim(settings.timeout_s)
+        recording = compose.stop_and_take_recording()
+    figures = crash_figures(recording, kills)
+    for row in figures:
+        LOG.info("crash of %(service)s: zero command after %(stop_s)s s, restarted after %(restart_s)s s, "
+                 "following again %(follow_s)s s after the crash", row)
+    return figures
+
+
+def robot_check(engine: Engine) -> str:
+    """The realsense image's camera with no device: it must exit non-zero and say so."""
+    started = run([engine.docker, "run", "--rm", "--network", "none", ROBOT_IMAGE, "camera", "--source", "realsense",
+                   "--mode", "client", "--connect", "tcp/127.0.0.1:7447"], env=engine.env, check=False, timeout=120)
+    said = [line for line in started.stdout.splitlines() if "RealSense" in line]
+    if started.returncode == 0 or not any("no RealSense device connected" in line for line in said):
+        raise RunFailed(f"the camera did not say that no RealSense is connected (exit {started.returncode}):\n"
+                        f"{started.stdout[-2000:]}")
+    LOG.info("robot image: camera exits %d: %s", started.returncode, said[-1].strip())
+    return said[-1].strip()
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="./run docker-test", description=__doc__.splitlines()[0])
+    parser.add_argument("--scenario", default="short_disappearance", help="scenario of the clean run")
+    parser.add_argument("--crash-scenario", default="long_disappearance", help="scenario of the crash run")
+    parser.add_argument("--no-crashes", action="store_true", help="skip the crash run")
+    parser.add_argument("--no-robot", action="store_true", help="skip the realsense image")
+    parser.add_argument("--base", default="auto", help="base image (default: python:3.11-slim if it can be had, "
+                                                       "else a Debian 12 base built here)")
+    parser.add_argument("--cache", type=Path, default=Path(os.environ.get("XDG_CACHE_HOME", Path.home() / ".cache"))
+                        / "humanfollow", help="cache of the local base image (default ~/.cache/humanfollow)")
+    parser.add_argument("--no-install", action="store_true", help="never install packages with apt")
+    parser.add_argument("--keep-report", type=Path, help="keep the reports and recordings in this folder")
+    parser.add_argument("--timeout", type=float, default=1200.0, help="wall-clock limit per run, s")
+    args = parser.parse_args(argv)
+    logging.basicConfig(level=logging.INFO, format="%(asctime)s docker-test %(levelname)s: %(message)s")
+    pip_cert = Path(os.environ["PIP_CERT"]) if os.environ.get("PIP_CERT") else HOST_CA_BUNDLE
+    settings = DockerTestSettings(
+        scenario=args.scenario, crash_scenario=args.crash_scenario, crashes=not args.no_crashes,
+        robot=not args.no_robot, report_dir=args.keep_report, timeout_s=args.timeout,
+        pip_cert=pip_cert if pip_cert.is_file() else None)
+    engine = Engine(EngineSettings(cache_dir=args.cache, base=args.base, install=not args.no_install))
+    try:
+        with tempfile.TemporaryDirectory(prefix="hf-docker-test-") as temporary:
+            work = settings.report_dir or Path(temporary)
+            figures = build_images(engine, settings)
+            if settings.robot:
+                robot_check(engine)
+            clean_run(engine, settings, work)
+            if settings.crashes:
+                crash_run(engine, settings, work)
+            LOG.info("docker-test passed (image %.0f MB, built in %.0f s)", figures["size_mb"], figures["build_s"])
+            return 0
+    except RunFailed as failure:
+        LOG.error("docker-test FAILED: %s", failure)
+        return 1
+    finally:
+        engine.close()
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
