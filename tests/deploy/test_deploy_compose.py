@@ -66,16 +66,18 @@ def project_services(compose: dict) -> dict[str, dict]:
     return {name: service for name, service in compose["services"].items() if name != ROUTER}
 
 
-def test_router_is_the_zenoh_image_of_the_python_package_version(compose: dict) -> None:
+def test_router_runs_from_the_project_image_on_loopback_by_default(compose: dict, scripts: dict[str, str]) -> None:
+    """No registry image: the project's own `router` entry point, the same Zenoh as the services."""
     router = compose["services"][ROUTER]
-    image, _, tag = router["image"].partition(":")
-    assert image == "eclipse/zenoh"
-    assert tag == importlib.metadata.version("eclipse-zenoh")
+    assert router["image"] == compose["services"]["tracker"]["image"]
+    assert router["command"][0] == ROUTER and ROUTER in scripts
     mounted = [volume.split(":")[0] for volume in router["volumes"]]
     for source in mounted:
         assert (ROOT / source).is_file(), f"router mounts {source}, which does not exist"
-    config_in_container = router["command"][router["command"].index("-c") + 1]
+    config_in_container = router["command"][router["command"].index("--config") + 1]
     assert any(volume.split(":")[1] == config_in_container for volume in router["volumes"])
+    (port,) = router["ports"]
+    assert port.startswith("${HF_ROUTER_BIND:-127.0.0.1}:"), "the router's port is published on every interface"
 
 
 def test_services_reach_the_router_through_the_environment(compose: dict) -> None:
@@ -123,11 +125,16 @@ def compose_services_of(compose: dict, profile: str) -> set[str]:
             if "profiles" not in service or profile in service["profiles"]}
 
 
+COMPOSE_DEFAULT = re.compile(r"\$\{[A-Z_][A-Z0-9_]*:-(.*)\}")
+
+
 def args_match(compose_args: list[str], profile_args: tuple[str, ...]) -> bool:
-    """Equal, where a launcher ${param} stands for any value (compose fills it from the env)."""
-    return len(compose_args) == len(profile_args) and all(
+    """Equal, where a launcher ${param} stands for any value (compose fills it from the env) and
+    a compose ${VAR:-default} for its default."""
+    resolved = [COMPOSE_DEFAULT.sub(lambda match: match.group(1), actual) for actual in compose_args]
+    return len(resolved) == len(profile_args) and all(
         PLACEHOLDER.fullmatch(expected) or actual == expected
-        for actual, expected in zip(compose_args, profile_args, strict=True))
+        for actual, expected in zip(resolved, profile_args, strict=True))
 
 
 def test_compose_profiles_run_the_launcher_profiles_with_the_same_commands(compose: dict) -> None:
@@ -146,7 +153,8 @@ def test_compose_profiles_run_the_launcher_profiles_with_the_same_commands(compo
 
 def test_dockerfile_copies_existing_files_and_runs_unprivileged() -> None:
     text = DOCKERFILE.read_text()
-    assert re.search(r"^FROM python:3\.11-slim$", text, re.MULTILINE)
+    assert re.search(r"^ARG BASE=python:3\.11-slim$", text, re.MULTILINE)
+    assert re.search(r"^FROM \$\{BASE\}$", text, re.MULTILINE)
     for line in re.findall(r"^COPY (?!--from)(.+)$", text, re.MULTILINE):
         *sources, _destination = line.split()
         for source in sources:
