@@ -49,10 +49,11 @@ x-humanfollow: &humanfollow
     - recordings:/data
 
 # The healthcheck (deploy/healthcheck.py): the service is on the bus and doing its work.
-# A 10 s interval: each check is a short Zenoh client session, a few hundred ms of CPU.
+# A 10 s interval: each check is a short Zenoh client session, a few hundred ms of CPU; the
+# 30 s timeout is for a loaded machine, where starting Python alone can take seconds.
 x-healthcheck: &healthcheck
   interval: 10s
-  timeout: 8s
+  timeout: 30s
   retries: 3
   start_period: 60s
 

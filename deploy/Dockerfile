@@ -54,6 +54,8 @@ RUN --mount=type=secret,id=pip_cert \
 RUN useradd --create-home --uid 10001 --user-group humanfollow \
     && mkdir -p /data && chown humanfollow:humanfollow /data
 USER humanfollow
+# Matplotlib's font cache once here, not in every container at start.
+RUN python -c "import matplotlib.pyplot"
 WORKDIR /data
 VOLUME ["/data"]
 

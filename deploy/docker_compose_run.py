@@ -38,12 +38,14 @@ def _epoch(stamp: str) -> float:
 
 
 class ComposeRun:
-    def __init__(self, engine: Engine, root: Path, project: str, scenario: str, work: Path) -> None:
+    def __init__(self, engine: Engine, root: Path, project: str, scenario: str, work: Path,
+                 overrides: tuple[Path, ...] = ()) -> None:
         self.engine, self.root, self.project, self.work = engine, root, project, work
         self.work.mkdir(parents=True, exist_ok=True)
         self.env = dict(engine.env, COMPOSE_PROJECT_NAME=project, HF_SCENARIO=scenario, HF_SIM_PACING="--lockstep",
                         HF_ROUTER_BIND="127.0.0.1", HF_ROUTER_PORT=str(free_tcp_port()))
         self.files = ["-f", str(root / "docker-compose.yml"), *self._memlock_override()]
+        self.files += [arg for override in overrides for arg in ("-f", str(override))]
         self.expected_restarts: dict[str, int] = {}
         self.sim_wall_s = 0.0
         self._up: subprocess.Popen[str] | None = None
@@ -142,7 +144,7 @@ class ComposeRun:
                 if FOLLOWING_LINE.search(line):
                     return _epoch(line.split(" ", 1)[0])
             self.check()
-            time.sleep(1.0)
+            time.sleep(2.0)
         raise RunFailed(f"the robot did not follow within {timeout_s:.0f} s:\n{self.logs('motion')}")
 
     def crash(self, service: str, timeout_s: float = 90.0) -> Crash:

@@ -85,6 +85,29 @@ def report(recording: Path, out: Path) -> dict:
     return json.loads((out / "metrics.json").read_text())
 
 
+CRASH_AT_START = """services:
+  tracker:
+    command: ["python", "-c", "raise SystemExit('tracker: a crash at start, on purpose (docker-test)')"]
+"""
+
+
+def red_run(engine: Engine, work: Path) -> str:
+    """A tracker that crashes at start must turn the run red, naming the tracker."""
+    override = work / "crash-at-start.override.yml"
+    override.parent.mkdir(parents=True, exist_ok=True)
+    override.write_text(CRASH_AT_START)
+    with ComposeRun(engine, ROOT, f"hfdt{os.getpid()}r", "short_disappearance", work / "red", (override,)) as compose:
+        try:
+            compose.up(timeout_s=300.0)
+        except RunFailed as failure:
+            said = str(failure).splitlines()[0]
+            if not said.startswith("tracker crashed"):
+                raise RunFailed(f"a tracker crashing at start failed the run, but not by name: {failure}") from None
+            LOG.info("red run: %s", said)
+            return said
+    raise RunFailed("a tracker crashing at start did not turn the run red")
+
+
 def clean_run(engine: Engine, settings: DockerTestSettings, work: Path) -> dict:
     with ComposeRun(engine, ROOT, f"hfdt{os.getpid()}a", settings.scenario, work / "clean") as compose:
         compose.up()
@@ -156,6 +179,7 @@ def main(argv: list[str] | None = None) -> int:
             figures = build_images(engine, settings)
             if settings.robot:
                 robot_check(engine)
+            red_run(engine, work)
             clean_run(engine, settings, work)
             if settings.crashes:
                 crash_run(engine, settings, work)
