@@ -93,10 +93,11 @@ class ComposeRun:
             finished = service == SOURCE and state["Status"] == "exited" and state["ExitCode"] == 0
             if restarts > self.expected_restarts.get(service, 0) or (
                     state["Status"] in ("exited", "dead") and not finished):
-                raise RunFailed(f"{service} crashed (exit code {state['ExitCode']}, restarted {restarts} times); "
-                                f"its last lines:\n{self.logs(service)}")
-            health = state.get("Health") or {}
-            if health.get("Status") == "unhealthy":
+                how = (f"exit code {state['ExitCode']}" if state["Status"] in ("exited", "dead")
+                       else f"{state['Status']} again after {restarts} restart(s)")
+                raise RunFailed(f"{service} crashed ({how}); its last lines:\n{self.logs(service)}")
+            health = state.get("Health") or {}   # Docker marks a stopped container unhealthy: not a finding
+            if state["Status"] == "running" and health.get("Status") == "unhealthy":
                 last = (health.get("Log") or [{}])[-1].get("Output", "").strip()
                 raise RunFailed(f"{service} is unhealthy: {last}\nits last lines:\n{self.logs(service)}")
         return containers

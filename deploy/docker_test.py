@@ -29,6 +29,7 @@ import argparse
 import json
 import logging
 import os
+import signal
 import subprocess
 import sys
 import tempfile
@@ -100,7 +101,7 @@ def red_run(engine: Engine, work: Path) -> str:
         try:
             compose.up(timeout_s=300.0)
         except RunFailed as failure:
-            said = str(failure).splitlines()[0]
+            said = " ".join(str(failure).split())
             if not said.startswith("tracker crashed"):
                 raise RunFailed(f"a tracker crashing at start failed the run, but not by name: {failure}") from None
             LOG.info("red run: %s", said)
@@ -152,6 +153,11 @@ def robot_check(engine: Engine) -> str:
     return said[-1].strip()
 
 
+def _terminated(signum: int, _frame: object) -> None:
+    """SIGTERM (a CI timeout): unwind, so every container, volume and the dockerd are removed."""
+    raise SystemExit(128 + signum)
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="./run docker-test", description=__doc__.splitlines()[0])
     parser.add_argument("--scenario", default="short_disappearance", help="scenario of the clean run")
@@ -172,6 +178,7 @@ def main(argv: list[str] | None = None) -> int:
         scenario=args.scenario, crash_scenario=args.crash_scenario, crashes=not args.no_crashes,
         robot=not args.no_robot, report_dir=args.keep_report, timeout_s=args.timeout,
         pip_cert=pip_cert if pip_cert.is_file() else None)
+    signal.signal(signal.SIGTERM, _terminated)
     engine = Engine(EngineSettings(cache_dir=args.cache, base=args.base, install=not args.no_install))
     try:
         with tempfile.TemporaryDirectory(prefix="hf-docker-test-") as temporary:

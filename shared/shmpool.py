@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import logging
+import resource
 import threading
 
 import zenoh
@@ -15,6 +16,10 @@ SHM_POOL_BYTES = 32 * 1024 * 1024
 type with arrays is declared, or on the first large put."""
 SHM_MIN_BYTES = 64 * 1024
 """Smaller payloads go through Zenoh's own buffers: shared memory pays off for frames only."""
+MEMLOCK_RESERVE_BYTES = 2 * 1024 * 1024
+"""Locked memory left for Zenoh's own segments when the pool is fitted under RLIMIT_MEMLOCK."""
+SHM_MIN_POOL_BYTES = 4 * 1024 * 1024
+"""A smaller fitted pool (under two VGA RGB-D frames) is not worth having."""
 
 
 class ShmPayloads:
@@ -51,9 +56,28 @@ class ShmPayloads:
                 try:
                     self._provider = zenoh.shm.ShmProvider.default_backend(self._pool_bytes)
                 except zenoh.ZError as exc:
-                    self._enabled = False
-                    log.warning("no shared memory for large payloads, sending them as bytes: %s", exc)
+                    self._provider = self._open_within_memlock()
+                    if self._provider is None:
+                        self._enabled = False
+                        log.warning("no shared memory for large payloads, sending them as bytes: %s", exc)
             return self._provider
+
+    def _open_within_memlock(self) -> zenoh.shm.ShmProvider | None:
+        """Zenoh locks its pool in RAM: without CAP_IPC_LOCK (a non-root user, any container) the
+        pool must fit under RLIMIT_MEMLOCK (often 8 MiB), less room for Zenoh's own segments."""
+        soft, _ = resource.getrlimit(resource.RLIMIT_MEMLOCK)
+        fitting = min(self._pool_bytes, soft - MEMLOCK_RESERVE_BYTES) if soft != resource.RLIM_INFINITY else 0
+        if fitting < SHM_MIN_POOL_BYTES:
+            return None
+        try:
+            provider = zenoh.shm.ShmProvider.default_backend(fitting)
+        except zenoh.ZError:
+            return None
+        log.warning("shared memory pool of %.1f MiB, not %.0f: the memlock limit is %.1f MiB (raise it, e.g. "
+                    "ulimit -l or compose ulimits, for more frames in flight)", fitting / 2**20,
+                    self._pool_bytes / 2**20, soft / 2**20)
+        self._pool_bytes = fitting
+        return provider
 
     def wrap(self, payload: bytes) -> zenoh.ZBytes | bytes:
         if len(payload) < SHM_MIN_BYTES or not self._enabled:
