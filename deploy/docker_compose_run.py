@@ -53,14 +53,14 @@ class ComposeRun:
     def _memlock_override(self) -> list[str]:
         """Zenoh locks its shared-memory pools; where the engine cannot lift the limit (no
         CAP_SYS_RESOURCE, as on this project's CI machine) containers get the engine's own, and
-        frames go as bytes instead of shared memory (each service logs that once)."""
+        shared/shmpool.py fits the pools under it (each service logs that once)."""
         image = OFFICIAL_BASE if self.engine.has_image(OFFICIAL_BASE) else "humanfollow:0.1.0"
         probe = run([self.engine.docker, "run", "--rm", "--ulimit", "memlock=-1:-1", "--entrypoint", "true", image],
                     env=self.env, check=False, timeout=60)
         if probe.returncode == 0:
             return []
         _, hard = resource.getrlimit(resource.RLIMIT_MEMLOCK)
-        LOG.warning("this engine cannot lift the memlock limit: containers keep %d KiB, so no Zenoh shared memory",
+        LOG.warning("this engine cannot lift the memlock limit: containers keep %d KiB (Zenoh pools fitted under it)",
                     hard // 1024)
         override = self.work / "memlock.override.yml"
         services = ("router", "sim", "tracker", "reid", "motion", "pose", "recorder", "monitor")

@@ -164,6 +164,8 @@ class Engine:
             return self.settings.base
         if self.has_image(OFFICIAL_BASE):
             return OFFICIAL_BASE
+        if self.has_image(LOCAL_BASE):   # imported earlier: a new import would void the build cache
+            return LOCAL_BASE
         pulled = run([self.docker, "pull", OFFICIAL_BASE], env=self.env, check=False, timeout=300)
         if pulled.returncode == 0:
             return OFFICIAL_BASE

@@ -57,6 +57,8 @@ class DockerTestSettings(BaseModel):
 
     scenario: str = Field(description="simulator scenario of the clean run")
     crash_scenario: str = Field(description="simulator scenario of the crash run (long enough for three restarts)")
+    red: bool = Field(description="check that a tracker crashing at start turns the run red")
+    clean: bool = Field(description="run the clean run and check its closed-loop figures")
     crashes: bool = Field(description="run the crash run")
     robot: bool = Field(description="build the realsense image and start its camera")
     report_dir: Path | None = Field(description="keep the reports and recordings here (default: a temporary folder)")
@@ -136,8 +138,11 @@ def crash_run(engine: Engine, settings: DockerTestSettings, work: Path) -> list[
         recording = compose.stop_and_take_recording()
     figures = crash_figures(recording, kills)
     for row in figures:
-        LOG.info("crash of %(service)s: zero command after %(stop_s)s s, restarted after %(restart_s)s s, "
-                 "following again %(follow_s)s s after the crash", row)
+        LOG.info("crash of %(service)s: first recorded command not following %(stop_s)s s after the SIGKILL, "
+                 "restarted after %(restart_s)s s, following again after %(follow_s)s s", row)
+    never = [row["service"] for row in figures if row["follow_s"] is None]
+    if never:
+        raise RunFailed(f"the recording shows no following after the restart of {', '.join(never)}")
     return figures
 
 
@@ -162,6 +167,8 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="./run docker-test", description=__doc__.splitlines()[0])
     parser.add_argument("--scenario", default="short_disappearance", help="scenario of the clean run")
     parser.add_argument("--crash-scenario", default="long_disappearance", help="scenario of the crash run")
+    parser.add_argument("--no-red", action="store_true", help="skip the crash-at-start check")
+    parser.add_argument("--no-clean", action="store_true", help="skip the clean run")
     parser.add_argument("--no-crashes", action="store_true", help="skip the crash run")
     parser.add_argument("--no-robot", action="store_true", help="skip the realsense image")
     parser.add_argument("--base", default="auto", help="base image (default: python:3.11-slim if it can be had, "
@@ -176,6 +183,7 @@ def main(argv: list[str] | None = None) -> int:
     pip_cert = Path(os.environ["PIP_CERT"]) if os.environ.get("PIP_CERT") else HOST_CA_BUNDLE
     settings = DockerTestSettings(
         scenario=args.scenario, crash_scenario=args.crash_scenario, crashes=not args.no_crashes,
+        red=not args.no_red, clean=not args.no_clean,
         robot=not args.no_robot, report_dir=args.keep_report, timeout_s=args.timeout,
         pip_cert=pip_cert if pip_cert.is_file() else None)
     signal.signal(signal.SIGTERM, _terminated)
@@ -186,8 +194,10 @@ def main(argv: list[str] | None = None) -> int:
             figures = build_images(engine, settings)
             if settings.robot:
                 robot_check(engine)
-            red_run(engine, work)
-            clean_run(engine, settings, work)
+            if settings.red:
+                red_run(engine, work)
+            if settings.clean:
+                clean_run(engine, settings, work)
             if settings.crashes:
                 crash_run(engine, settings, work)
             LOG.info("docker-test passed (image %.0f MB, built in %.0f s)", figures["size_mb"], figures["build_s"])
