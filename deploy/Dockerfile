@@ -25,6 +25,13 @@ ENV PYTHONUNBUFFERED=1 \
 # Optional dependency groups of pyproject.toml to install, comma separated (e.g. "realsense").
 ARG EXTRAS=""
 
+# System libraries an extra's wheels need: pyrealsense2 links against libusb.
+RUN case ",${EXTRAS}," in \
+        *,realsense,*) apt-get update \
+            && apt-get install -y --no-install-recommends libusb-1.0-0 \
+            && rm -rf /var/lib/apt/lists/* ;; \
+    esac
+
 WORKDIR /opt/humanfollow
 
 # pip's CA bundle, only where a proxy re-signs TLS: given as the build secret `pip_cert`

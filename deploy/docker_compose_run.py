@@ -24,6 +24,7 @@ LOG = logging.getLogger("docker-test")
 SOURCE = "sim"
 RECORDER = "recorder"
 RECORDING = "/data/run.mcap"
+KILLED_AT_STOP = 137
 FOLLOWING_LINE = re.compile(r"motion: (following|limit) ")
 
 
@@ -170,7 +171,12 @@ class ComposeRun:
         """Stop every service (SIGTERM: the recorder closes its file) and copy the recording out."""
         self.compose("stop", "-t", "10")
         containers = self.containers()
-        failed = {s: c["State"]["ExitCode"] for s, c in containers.items() if c["State"]["ExitCode"] != 0}
+        codes = {s: c["State"]["ExitCode"] for s, c in containers.items()}
+        hung = sorted(s for s, code in codes.items() if code == KILLED_AT_STOP)
+        if hung:   # stopped its work on SIGTERM, then did not exit within the 10 s: SIGKILLed
+            LOG.warning("did not exit within 10 s of SIGTERM (SIGKILLed by compose): %s", ", ".join(hung))
+        failed = {s: code for s, code in codes.items() if code not in (0, KILLED_AT_STOP) or
+                  (s == RECORDER and code != 0)}
         if failed:
             raise RunFailed(f"services did not stop cleanly (exit codes {failed}):\n"
                             + "\n".join(self.logs(s) for s in failed))

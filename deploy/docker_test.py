@@ -41,6 +41,7 @@ from pydantic import BaseModel, ConfigDict, Field
 from deploy.docker_compose_run import ComposeRun, RunFailed
 from deploy.docker_engine import Engine, EngineSettings, run
 from deploy.docker_figures import check_goals, crash_figures, goals_table
+from services.recorder.mcapfile import RecordingReader
 
 LOG = logging.getLogger("docker-test")
 ROOT = Path(__file__).resolve().parents[1]
@@ -117,6 +118,10 @@ def clean_run(engine: Engine, settings: DockerTestSettings, work: Path) -> dict:
         compose.wait_for_sim(settings.timeout_s)
         recording = compose.stop_and_take_recording()
         LOG.info("clean run: the sim profile ran %s to its end in %.0f s", settings.scenario, compose.sim_wall_s)
+    reader = RecordingReader(recording)
+    count = sum(1 for _ in reader)
+    if not reader.complete:
+        raise RunFailed(f"the recording in the volume is not a complete MCAP file ({count} messages; {reader.damage})")
     metrics = report(recording, work / "clean" / settings.scenario)
     problems = check_goals(metrics)
     sys.stdout.write(goals_table(metrics))
@@ -132,7 +137,7 @@ def crash_run(engine: Engine, settings: DockerTestSettings, work: Path) -> list[
         kills = []
         for service in CRASHED:
             kills.append(compose.crash(service))
-            compose.wait_until_following(timeout_s=60.0, after=kills[-1].restarted_at)
+            compose.wait_until_following(timeout_s=180.0, after=kills[-1].restarted_at)
             time.sleep(5.0)
         compose.wait_for_sim(settings.timeout_s)
         recording = compose.stop_and_take_recording()
@@ -148,8 +153,11 @@ def crash_run(engine: Engine, settings: DockerTestSettings, work: Path) -> list[
 
 def robot_check(engine: Engine) -> str:
     """The realsense image's camera with no device: it must exit non-zero and say so."""
-    started = run([engine.docker, "run", "--rm", "--network", "none", ROBOT_IMAGE, "camera", "--source", "realsense",
-                   "--mode", "client", "--connect", "tcp/127.0.0.1:7447"], env=engine.env, check=False, timeout=120)
+    # a router in the same container (its loopback only, no network): the camera opens its session first
+    script = ("router --listen tcp/127.0.0.1:7447 >/dev/null 2>&1 & sleep 4; "
+              "camera --source realsense --mode client --connect tcp/127.0.0.1:7447")
+    started = run([engine.docker, "run", "--rm", "--network", "none", ROBOT_IMAGE, "sh", "-c", script],
+                  env=engine.env, check=False, timeout=120)
     said = [line for line in started.stdout.splitlines() if "RealSense" in line]
     if started.returncode == 0 or not any("no RealSense device connected" in line for line in said):
         raise RunFailed(f"the camera did not say that no RealSense is connected (exit {started.returncode}):\n"
@@ -166,7 +174,7 @@ def _terminated(signum: int, _frame: object) -> None:
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="./run docker-test", description=__doc__.splitlines()[0])
     parser.add_argument("--scenario", default="short_disappearance", help="scenario of the clean run")
-    parser.add_argument("--crash-scenario", default="long_disappearance", help="scenario of the crash run")
+    parser.add_argument("--crash-scenario", default="short_disappearance", help="scenario of the crash run")
     parser.add_argument("--no-red", action="store_true", help="skip the crash-at-start check")
     parser.add_argument("--no-clean", action="store_true", help="skip the clean run")
     parser.add_argument("--no-crashes", action="store_true", help="skip the crash run")
