@@ -14,8 +14,8 @@ On a machine with Docker it uses the running engine; with only Debian's packages
    ``./run demo``); the scenario's end ends the run. A service that crashes, restarts or turns
    unhealthy turns the run red, by name. The recording is taken from the volume and the report
    builder's closed-loop figures are checked against the goals of ``./run demo``'s table.
-3. The crash run: the tracker, motion and the router each SIGKILLed in turn while the robot
-   follows; each must be restarted by its restart policy and the robot must follow again.
+3. The crash runs: the tracker, motion and the router, each in a run of its own, SIGKILLed once
+   the robot follows; each must be restarted by its restart policy and the robot must follow again.
    (``docker kill`` itself is a manual stop to Docker, which then ignores the restart policy: so
    the service's processes are killed inside the container, as a crash or the OOM killer does.)
 4. The robot image (``EXTRAS=realsense``) builds and its camera says that no device is connected.
@@ -130,25 +130,39 @@ def clean_run(engine: Engine, settings: DockerTestSettings, work: Path) -> dict:
     return metrics
 
 
-def crash_run(engine: Engine, settings: DockerTestSettings, work: Path) -> list[dict]:
-    with ComposeRun(engine, ROOT, f"hfdt{os.getpid()}b", settings.crash_scenario, work / "crash") as compose:
+def crash_run(engine: Engine, settings: DockerTestSettings, work: Path, service: str) -> dict:
+    """One project per crashed service: once the robot follows, SIGKILL it; it must be restarted
+    by its policy and the robot must follow again (motion's log says so live, the recording after)."""
+    with ComposeRun(engine, ROOT, f"hfdt{os.getpid()}{service}", settings.crash_scenario,
+                    work / f"crash-{service}") as compose:
         compose.up()
-        compose.wait_until_following(timeout_s=120.0)
-        kills = []
-        for service in CRASHED:
-            kills.append(compose.crash(service))
-            compose.wait_until_following(timeout_s=180.0, after=kills[-1].restarted_at)
-            time.sleep(5.0)
-        compose.wait_for_sim(settings.timeout_s)
-        recording = compose.stop_and_take_recording()
-    figures = crash_figures(recording, kills)
-    for row in figures:
-        LOG.info("crash of %(service)s: first recorded command not following %(stop_s)s s after the SIGKILL, "
-                 "restarted after %(restart_s)s s, following again after %(follow_s)s s", row)
-    never = [row["service"] for row in figures if row["follow_s"] is None]
-    if never:
-        raise RunFailed(f"the recording shows no following after the restart of {', '.join(never)}")
-    return figures
+        compose.wait_until_following(timeout_s=180.0)
+        crash = compose.crash(service)
+        try:
+            compose.wait_until_following(timeout_s=180.0, after=crash.restarted_at)
+            time.sleep(3.0)   # a few more commands in the recording, then stop (the scenario's end is not needed)
+        finally:
+            recording = compose.stop_and_take_recording()
+            (row,) = crash_figures(recording, [crash])
+            LOG.info("crash of %(service)s: first recorded command not following %(stop_s)s s after the SIGKILL, "
+                     "restarted after %(restart_s)s s, following again after %(follow_s)s s", row)
+    if row["follow_s"] is None:
+        raise RunFailed(f"the recording shows no following after the restart of {service}")
+    return row
+
+
+def crash_runs(engine: Engine, settings: DockerTestSettings, work: Path) -> list[dict]:
+    """Every service of CRASHED in turn; all are tried, then the run is red if one failed."""
+    rows, failures = [], []
+    for service in CRASHED:
+        try:
+            rows.append(crash_run(engine, settings, work, service))
+        except RunFailed as failure:
+            LOG.error("crash of %s: %s", service, failure)
+            failures.append(f"{service}: {str(failure).splitlines()[0]}")
+    if failures:
+        raise RunFailed("after a crash:\n- " + "\n- ".join(failures))
+    return rows
 
 
 def robot_check(engine: Engine) -> str:
@@ -207,7 +221,7 @@ def main(argv: list[str] | None = None) -> int:
             if settings.clean:
                 clean_run(engine, settings, work)
             if settings.crashes:
-                crash_run(engine, settings, work)
+                crash_runs(engine, settings, work)
             LOG.info("docker-test passed (image %.0f MB, built in %.0f s)", figures["size_mb"], figures["build_s"])
             return 0
     except RunFailed as failure:
