@@ -216,12 +216,20 @@ def main(argv: list[str] | None = None) -> int:
             figures = build_images(engine, settings)
             if settings.robot:
                 robot_check(engine)
-            if settings.red:
-                red_run(engine, work)
-            if settings.clean:
-                clean_run(engine, settings, work)
-            if settings.crashes:
-                crash_runs(engine, settings, work)
+            stages = [(settings.red, "crash at start", lambda: red_run(engine, work)),
+                      (settings.clean, "clean run", lambda: clean_run(engine, settings, work)),
+                      (settings.crashes, "crash runs", lambda: crash_runs(engine, settings, work))]
+            failures = []
+            for wanted, name, stage in stages:   # every stage runs; the verdict lists all that failed
+                if not wanted:
+                    continue
+                try:
+                    stage()
+                except RunFailed as failure:
+                    LOG.error("%s FAILED: %s", name, failure)
+                    failures.append(name)
+            if failures:
+                raise RunFailed(f"{', '.join(failures)} (details above)")
             LOG.info("docker-test passed (image %.0f MB, built in %.0f s)", figures["size_mb"], figures["build_s"])
             return 0
     except RunFailed as failure:
