@@ -151,7 +151,13 @@ class Engine:
             if self._created_bridge and Path("/sys/class/net/docker0").exists():
                 run(["ip", "link", "delete", "docker0"], check=False)
         if self._folder is not None:
-            shutil.rmtree(self._folder, ignore_errors=True)
+            for _ in range(30):   # containerd and its shims may still hold mounts for a moment
+                shutil.rmtree(self._folder, ignore_errors=True)
+                if not self._folder.exists():
+                    break
+                time.sleep(1.0)
+            else:
+                LOG.warning("could not remove %s", self._folder)
             self._folder = None
 
     # --- images -----------------------------------------------------------------------------
