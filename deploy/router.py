@@ -58,6 +58,10 @@ class RouterSettings(BaseModel):
     )
     log_level: Literal["DEBUG", "INFO", "WARNING", "ERROR"] = Field(
         "INFO", description="Python logging level of this process")
+    container_network: bool = Field(
+        False, description="the router runs in a container: its interfaces are the compose project's "
+        "private network, whose port the host publishes on loopback only (docker-compose.yml), so "
+        "plain TCP listeners there are accepted; never set it on a host")
 
 
 class RouterConfigError(ValueError):
@@ -85,7 +89,10 @@ def build_config(settings: RouterSettings) -> zenoh.Config:
         authenticated=json.loads(config.get_json("transport/auth/usrpwd/dictionary_file")) is not None,
         acl_enabled=json.loads(config.get_json("access_control/enabled")) is True,
         multicast=json.loads(config.get_json("scouting/multicast/enabled")) is not False)
-    if problems:
+    if problems and settings.container_network:
+        LOG.warning("listening on the container network without TLS (%s): only the compose project's "
+                    "containers and the host's loopback port reach it", "; ".join(problems))
+    elif problems:
         raise RouterConfigError(f"refusing to listen beyond loopback: {'; '.join(problems)}; {EXPOSURE_HINT}")
     return config
 
@@ -146,8 +153,11 @@ def parse_settings(argv: Sequence[str] | None, env: Mapping[str, str] | None = N
                         help="listen on these endpoints instead of the file's, e.g. tcp/127.0.0.1:7450")
     parser.add_argument("--log-level", choices=["DEBUG", "INFO", "WARNING", "ERROR"], type=str.upper,
                         help=f"logging level [{LOG_LEVEL_ENV}] (default INFO)")
+    parser.add_argument("--container-network", action="store_true",
+                        help=RouterSettings.model_fields["container_network"].description)
     args = parser.parse_args(argv)
-    values: dict[str, object] = {"config_file": args.config, "listen": tuple(args.listen)}
+    values: dict[str, object] = {"config_file": args.config, "listen": tuple(args.listen),
+                                 "container_network": args.container_network}
     if args.log_level is not None:
         values["log_level"] = args.log_level
     elif LOG_LEVEL_ENV in env:
