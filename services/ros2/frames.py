@@ -5,8 +5,9 @@ have header stamps within ``pair_tolerance_s`` of each other (a RealSense driver
 same stamp), with the intrinsics of the newest ``CameraInfo`` (``K``). Messages are kept raw
 until paired, so an unpaired image is never decoded. Pixels go through the decoders of
 ``services.camera.rosbag`` (the bag source), so a topic and a bag give the same arrays. Without a
-depth topic, colour frames go out alone. Until a CameraInfo arrives no frame is made: guessed
-intrinsics would put the person in the wrong place.
+depth topic, colour frames go out alone. Until a CameraInfo arrives no frame is made (guessed
+intrinsics would put the person in the wrong place): the newest complete frame waits for it, as
+CameraInfo travels on its own key and may arrive just after the images it belongs to.
 """
 
 from __future__ import annotations
@@ -77,10 +78,14 @@ class FrameAssembler:
         self.colour: deque[_Pending] = deque(maxlen=PENDING)
         self.depth: deque[_Pending] = deque(maxlen=PENDING)
         self.seq = 0
-        self.waiting_for_info = 0
+        self.dropped_without_info = 0
+        self._without_info: tuple[_Pending, _Pending | None] | None = None
 
-    def on_camera_info(self, info: object) -> None:
+    def on_camera_info(self, info: object) -> RGBDFrame | None:
+        """Take the intrinsics; returns the frame that was waiting for them, if any."""
         self.intrinsics = intrinsics_of(info)
+        waiting, self._without_info = self._without_info, None
+        return None if waiting is None else self._frame(*waiting)
 
     def on_colour(self, msg: object) -> RGBDFrame | None:
         stamp = self.colour_guard.check(ns_of(msg.header.stamp), "colour")  # type: ignore[attr-defined]
@@ -127,7 +132,8 @@ class FrameAssembler:
 
     def _frame(self, colour: _Pending, depth: _Pending | None) -> RGBDFrame | None:
         if self.intrinsics is None:
-            self.waiting_for_info += 1
+            self.dropped_without_info += self._without_info is not None  # only the newest waits
+            self._without_info = (colour, depth)
             return None
         try:
             rgb = colour_to_rgb(colour.msg, self.colour_type)

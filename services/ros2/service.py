@@ -139,10 +139,10 @@ class Ros2Bridge:
         def handle(msg: object) -> None:
             with self._lock:
                 if kind == "info":
-                    self.frames.on_camera_info(msg)
-                    return
-                frame = self.frames.on_colour(msg) if kind == "colour" else self.frames.on_depth(msg)
-                self.counters.dropped = self.frames.waiting_for_info
+                    frame = self.frames.on_camera_info(msg)
+                else:
+                    frame = self.frames.on_colour(msg) if kind == "colour" else self.frames.on_depth(msg)
+                self.counters.dropped = self.frames.dropped_without_info
             if frame is not None:
                 publish(frame)
                 with self._lock:

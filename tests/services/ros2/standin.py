@@ -64,20 +64,23 @@ class StandIn:
         self.publish_raw(name, msgtype, bytes(STORE.serialize_cdr(msg, msgtype)), attachment=attachment)
 
     def publish_raw(self, name: str, msgtype: str, payload: bytes, *, attachment: bool = True) -> None:
-        key = self.key(name, msgtype)
-        if key not in self._publishers:
-            self._publishers[key] = self.session.declare_publisher(key)
         extra = None
         if self.wire == "rmw_zenoh" and attachment:
             extra = zenoh.ext.z_serialize((zenoh.ext.Int64(next(self._seq)), zenoh.ext.Int64(time.time_ns()), self.gid))
-        self._publishers[key].put(payload, attachment=extra)
+        self._publisher(name, msgtype).put(payload, attachment=extra)
 
-    def wait_for_subscriber(self, name: str, msgtype: str, timeout: float = 10.0) -> bool:
+    def _publisher(self, name: str, msgtype: str) -> zenoh.Publisher:
+        """Reliable (a RELIABLE ROS publisher blocks rather than drop)."""
         key = self.key(name, msgtype)
         if key not in self._publishers:
-            self._publishers[key] = self.session.declare_publisher(key)
+            self._publishers[key] = self.session.declare_publisher(
+                key, congestion_control=zenoh.CongestionControl.BLOCK)
+        return self._publishers[key]
+
+    def wait_for_subscriber(self, name: str, msgtype: str, timeout: float = 10.0) -> bool:
+        publisher = self._publisher(name, msgtype)
         deadline = time.monotonic() + timeout
-        while not self._publishers[key].matching_status.matching:
+        while not publisher.matching_status.matching:
             if time.monotonic() > deadline:
                 return False
             time.sleep(0.01)

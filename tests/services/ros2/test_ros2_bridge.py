@@ -150,7 +150,7 @@ def test_target_pose_and_health_out(wire):
         poses = r.robot.subscribe("dynamic_pose", cdr.POSE_STAMPED)
         tf = r.robot.subscribe("/tf", cdr.TF_MESSAGE)
         diagnostics = r.robot.subscribe("/diagnostics", cdr.DIAGNOSTIC_ARRAY)
-        assert r.bridge.target_pose.wait_for_subscribers(5.0) and r.bridge.diagnostics.wait_for_subscribers(5.0)
+        assert all(p.wait_for_subscribers(5.0) for p in (r.bridge.target_pose, r.bridge.tf, r.bridge.diagnostics))
         r.bus.publisher(r.bus.keys.target_pose).put(TargetPose(
             stamp_ns=123, seq=1, frame_seq=1, robot_x=2.0, robot_y=0.5, map_x=5.0, map_y=6.0, pl=0))
         r.bus.publisher(r.bus.keys.health("tracker")).put(Health(
@@ -208,11 +208,14 @@ def test_camera_topics_make_rgbd_frames(wire):
     with rig(wire) as r:
         frames: list[RGBDFrame] = []
         r.bus.subscribe(r.bus.keys.frames, frames.append)
-        assert r.robot.wait_for_subscriber("camera/color/image_raw", cdr.IMAGE)
-        assert r.robot.wait_for_subscriber("camera/color/camera_info", cdr.CAMERA_INFO)
+        for topic, msgtype in (("camera/color/image_raw", cdr.IMAGE), ("camera/color/camera_info", cdr.CAMERA_INFO),
+                               ("camera/aligned_depth_to_color/image_raw", cdr.IMAGE)):
+            assert r.robot.wait_for_subscriber(topic, msgtype)
         now = time.time_ns()
         camera_burst(r, now)
-        assert wait_until(lambda: frames)
+        assert wait_until(lambda: frames), (r.bridge.counters, r.bridge.frames.dropped_without_info,
+                                            len(r.bridge.frames.colour), len(r.bridge.frames.depth),
+                                            r.bridge.frames.intrinsics)
         frame = frames[0]
         assert frame.stamp_ns == now and frame.rgb.shape == (48, 64, 3) and int(frame.depth[0, 0]) == 1500
         assert (frame.intrinsics.fx, frame.intrinsics.cy) == (50.0, 23.5)

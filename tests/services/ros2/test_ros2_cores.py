@@ -76,10 +76,12 @@ def test_pairs_by_nearest_stamp_and_drops_the_unpaired():
 def test_no_frame_before_camera_info_and_colour_only_streams():
     a = FrameAssembler(pair_tolerance_s=0.02, max_age_s=10.0, frame_id="cam", with_depth=False, compressed=False,
                        clock_ns=lambda: NOW)
-    assert a.on_colour(colour(NOW - 10)) is None and a.waiting_for_info == 1
-    a.on_camera_info(standin.camera_info(NOW, 50, 50, 16, 12, 32, 24))
+    assert a.on_colour(colour(NOW - 20)) is None
+    assert a.on_colour(colour(NOW - 10)) is None and a.dropped_without_info == 1   # only the newest waits
+    late = a.on_camera_info(standin.camera_info(NOW, 50, 50, 16, 12, 32, 24))     # CameraInfo came after it
+    assert late is not None and late.stamp_ns == NOW - 10
     frame = a.on_colour(colour(NOW - 5))
-    assert frame is not None and frame.depth is None
+    assert frame is not None and frame.depth is None and a.dropped_without_info == 1
 
 
 @pytest.mark.parametrize("bad, kind", [

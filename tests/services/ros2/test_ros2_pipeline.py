@@ -22,11 +22,13 @@ import pytest
 
 from shared.settings import free_tcp_port
 from tests.procs import ServiceProcess
-from tests.services.ros2.simulated_robot import IMAGE, SimulatedRobot
+from tests.services.ros2.simulated_robot import IMAGE, INFO, ODOM, SLAM, SimulatedRobot
 from tests.services.ros2.standin import StandIn
 
 pytestmark = pytest.mark.integration
 
+TOPICS = (("camera/color/image_raw", IMAGE), ("camera/aligned_depth_to_color/image_raw", IMAGE),
+          ("camera/color/camera_info", INFO), ("odom", ODOM), ("pose", SLAM))
 SERVICES = ("tracker", "reid", "motion", "pose", "ros2")
 START_TIMEOUT_S = 120.0
 FOLLOW_FRAMES = 165
@@ -59,7 +61,8 @@ def test_a_simulated_ros2_robot_follows_the_person(tmp_path, wire, kill):  # noq
     try:
         node = StandIn(f"tcp/127.0.0.1:{port}", wire=wire)
         robot = SimulatedRobot(node)
-        assert node.wait_for_subscriber("camera/color/image_raw", IMAGE, 20.0), "the bridge does not subscribe"
+        for topic, msgtype in TOPICS:
+            assert node.wait_for_subscriber(topic, msgtype, 20.0), f"the bridge does not subscribe to {topic}"
         robot.start(frames=FOLLOW_FRAMES + 60)
         deadline = time.monotonic() + 180.0
         while robot.frames_done < FOLLOW_FRAMES and time.monotonic() < deadline:
