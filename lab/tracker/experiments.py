@@ -59,10 +59,7 @@ def load_otb(folder: Path, target: int | None = None) -> tuple[list[np.ndarray],
 
 
 def make_following(settings: FollowingSettings) -> Following:
-    from services.tracker.eco import EcoSettings, EcoTracker
-
-    eco_settings = EcoSettings()
-    return Following(settings, lambda: EcoTracker(eco_settings))
+    return Following(settings)  # the tracker core named by settings.tracker
 
 
 def run_sequence(frames: list[np.ndarray], init_box, settings: FollowingSettings, fps: float,

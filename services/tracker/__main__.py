@@ -9,6 +9,7 @@ from __future__ import annotations
 import argparse
 from collections.abc import Callable
 
+from services.tracker.cores import DEFAULT_TRACKER, TRACKERS
 from services.tracker.credibility import CredibilitySettings
 from services.tracker.following import Following, FollowingSettings
 from services.tracker.service import AdapterSettings, run
@@ -47,6 +48,8 @@ def build_parser() -> argparse.ArgumentParser:
                        help="start on the first frame with this 0-based box (OTB replays)")
     start.add_argument("--init-from-groundtruth", action="store_true",
                        help="start from the first GroundTruth box on the ground-truth topic")
+    parser.add_argument("--tracker", choices=sorted(TRACKERS), default=DEFAULT_TRACKER,
+                        help=f"the tracker core (default {DEFAULT_TRACKER}: ECO-HC)")
     parser.add_argument("--no-high-confidence-update", action="store_true",
                         help="learn on every frame, even when PL >= 1 (reproduces the paper's drift)")
     parser.add_argument("--learn-on-low-psr", action="store_true",
@@ -65,22 +68,16 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
-    from services.tracker.eco import (  # heavy (tables, FFT plans): after argparse
-        EcoSettings,
-        EcoTracker,
-    )
-
     credibility = CredibilitySettings(recover_from_lost_on_psr=args.recover_from_lost_on_psr)
     if args.t_lost is not None:
         credibility = credibility.model_copy(update={"t_lost_s": args.t_lost})
-    following_settings = FollowingSettings(credibility=credibility,
+    following_settings = FollowingSettings(tracker=args.tracker, credibility=credibility,
                                            high_confidence_update=not args.no_high_confidence_update,
                                            learn_on_low_psr=args.learn_on_low_psr)
     adapter = AdapterSettings(init_box=args.init_box, init_from_groundtruth=args.init_from_groundtruth)
     if args.frame_history is not None:
         adapter = adapter.model_copy(update={"frame_history": args.frame_history})
-    eco_settings = EcoSettings()
-    following = Following(following_settings, lambda: EcoTracker(eco_settings))
+    following = Following(following_settings)  # the core named by following_settings.tracker
     with ServiceRuntime("tracker", bus_settings_from_args(args)) as rt:
         run(rt, following, adapter)
     return 0

@@ -13,8 +13,9 @@ from collections.abc import Callable
 from typing import Protocol
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import BaseModel, ConfigDict, Field, field_validator
 
+from services.tracker.cores import DEFAULT_TRACKER, check_tracker, tracker_factory
 from services.tracker.credibility import (
     Assessment,
     Credibility,
@@ -38,13 +39,22 @@ class TrackOutput(Protocol):
 
 
 class TrackerCore(Protocol):
-    """The interface of ``services.tracker.eco.EcoTracker`` that this logic needs."""
+    """What :class:`Following` calls on a tracker core (``services.tracker.eco.EcoTracker`` is one).
 
-    def initialize(self, image: np.ndarray, box: BoxXYWH) -> None: ...
+    Cores are registered by name in ``services.tracker.cores.TRACKERS``.
+    """
 
-    def track(self, image: np.ndarray) -> TrackOutput: ...
+    def initialize(self, image: np.ndarray, box: BoxXYWH) -> None:
+        """Start on the (x, y, w, h) box of ``image``; raise ValueError for an unusable one."""
+        ...
 
-    def learn(self) -> None: ...
+    def track(self, image: np.ndarray, estimate_scale: bool = True) -> TrackOutput:
+        """Localise the target without learning; ``estimate_scale=False`` keeps the box size."""
+        ...
+
+    def learn(self) -> object:
+        """Let the last tracked frame update the model (what it returns is not used here)."""
+        ...
 
 
 class FollowingSettings(BaseModel):
@@ -52,6 +62,10 @@ class FollowingSettings(BaseModel):
 
     model_config = ConfigDict(frozen=True, extra="forbid")
 
+    tracker: str = Field(
+        default=DEFAULT_TRACKER,
+        description="the tracker core, by name (services.tracker.cores.TRACKERS: eco = ECO-HC)",
+    )
     credibility: CredibilitySettings = Field(
         default_factory=CredibilitySettings, description="PSR / PSR_Aver / depth / PL constants"
     )
@@ -66,6 +80,11 @@ class FollowingSettings(BaseModel):
         "back too -- with depth, a stable depth keeps PL at 0 through an occlusion that starts at the "
         "box edge, and learning those frames lets the model adopt the occluder (docs/credibility.md)",
     )
+
+    @field_validator("tracker")
+    @classmethod
+    def _registered(cls, name: str) -> str:
+        return check_tracker(name)
 
 
 class FrameVerdict(BaseModel):
@@ -96,6 +115,12 @@ class FrameVerdict(BaseModel):
         )
 
 
+def _floats(box: BoxXYWH) -> BoxXYWH:
+    """The box as plain floats (a core may hand back numpy scalars)."""
+    x, y, w, h = (float(v) for v in box)
+    return (x, y, w, h)
+
+
 class NotInitialised(RuntimeError):
     """``step`` was called before any ``start``."""
 
@@ -103,9 +128,11 @@ class NotInitialised(RuntimeError):
 class Following:
     """One target followed through frames; (re-)initialised by :meth:`start`."""
 
-    def __init__(self, settings: FollowingSettings, make_tracker: Callable[[], TrackerCore]) -> None:
+    def __init__(self, settings: FollowingSettings,
+                 make_tracker: Callable[[], TrackerCore] | None = None) -> None:
+        """``make_tracker`` builds a fresh core; by default the one ``settings.tracker`` names."""
         self.settings = settings
-        self._make_tracker = make_tracker
+        self._make_tracker = tracker_factory(settings.tracker) if make_tracker is None else make_tracker
         self._tracker: TrackerCore | None = None
         self.credibility = Credibility(settings.credibility)
         self.track_id = -1
@@ -134,7 +161,7 @@ class Following:
         self._tracker = tracker
         self.credibility.reset()
         self.track_id += 1
-        box = tuple(float(v) for v in box)  # type: ignore[assignment]
+        box = _floats(box)
         depth_m = self._depth(box, depth, depth_scale)
         assessment = Assessment(psr=0.0, psr_aver=0.0, pl=0, low=False, high=False,
                                 depth_suspect=depth_m is None or depth_m < 0, depth_jumped=False,
@@ -158,8 +185,8 @@ class Following:
             raise NotInitialised("no target: call start() with a box first")
         # the size is only re-estimated while the target is credibly in view (see EcoTracker.track)
         result = self._tracker.track(image, estimate_scale=self.credibility.pl == 0)
-        box = tuple(float(v) for v in result.box)
-        depth_m = self._depth(box, depth, depth_scale)  # type: ignore[arg-type]
+        box = _floats(result.box)
+        depth_m = self._depth(box, depth, depth_scale)
         assessment = self.credibility.update(psr(result.response), depth_m, stamp_s)
         credible = (assessment.pl == 0 and not assessment.depth_jumped
                     and (self.settings.learn_on_low_psr or not assessment.low))
@@ -168,7 +195,7 @@ class Following:
             self._tracker.learn()
             self.learn_calls += 1
         return FrameVerdict(
-            track_id=self.track_id, box=box,  # type: ignore[arg-type]
+            track_id=self.track_id, box=box,
             depth_m=INVALID_DEPTH if depth_m is None else depth_m,
             assessment=assessment, learned=learn,
         )
