@@ -31,9 +31,10 @@ from enum import Enum
 
 import numpy as np
 
+from services.reid.backends import FacePipeline
 from services.reid.bodyseg import BoxTuple, UpperBody, depth_in_metres, segment_upper_body
 from services.reid.enrol import Enrolment, EnrolStatus
-from services.reid.faces import Face, FaceModels
+from services.reid.faces import Face
 from services.reid.gallery import Gallery
 from services.reid.settings import ReidSettings
 from shared.schemas import RGBDFrame, TargetTrack
@@ -75,7 +76,7 @@ class StepResult:
 class ReidCore:
     """Feed :meth:`on_track` with every ``TargetTrack`` and :meth:`on_frame` with frames."""
 
-    def __init__(self, settings: ReidSettings, models: FaceModels,
+    def __init__(self, settings: ReidSettings, models: FacePipeline,
                  gallery: Gallery | None) -> None:
         self.settings = settings
         self.models = models
@@ -188,7 +189,7 @@ class ReidCore:
             return StepResult(Mode.ENROLLING, enrol_failed=enrolment.reason, faces=faces)
         gallery = Gallery(
             person_id=uuid.uuid4().hex[:12], embeddings=enrolment.embeddings(),
-            recognizer_sha256=self.models.files.recognizer_sha256, created_ns=frame.stamp_ns,
+            recognizer_sha256=self.models.recognizer_sha256, created_ns=frame.stamp_ns,
         )
         self.gallery = gallery
         face = enrolment.last_face

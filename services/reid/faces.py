@@ -111,6 +111,10 @@ class FaceModels:
         self.detections_run = 0
         self.embeddings_run = 0
 
+    @property
+    def recognizer_sha256(self) -> str:
+        return self.files.recognizer_sha256
+
     def warm_up(self) -> None:
         """Run both networks once so the first real frame is not slowed by graph set-up."""
         blank = np.zeros((480, 640, 3), np.uint8)
