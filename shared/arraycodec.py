@@ -58,8 +58,8 @@ def encode_array(array: np.ndarray, compress: bool) -> tuple[int, str, tuple[int
                                 [cv2.IMWRITE_JPEG_QUALITY, JPEG_QUALITY])
         if not ok:
             raise ValueError(f"JPEG encoding failed for an array of shape {shape}")
-        return JPEG, name, shape, memoryview(jpeg).cast("B")
-    flat = memoryview(array.reshape(-1).view(np.uint8))
+        return JPEG, name, shape, jpeg.data.cast("B")
+    flat = array.reshape(-1).view(np.uint8).data
     if compress:
         return ZSTD, name, shape, zstandard.ZstdCompressor(level=ZSTD_LEVEL).compress(flat)
     return RAW, name, shape, flat
@@ -85,7 +85,7 @@ def check_descriptor(encoding: int, dtype_name: object, shape: object,
 
 def jpeg_size(body: memoryview) -> tuple[int, int] | None:
     """(height, width) from a JPEG's start-of-frame marker, without decoding; None if not found."""
-    if body[:2] != b"\xff\xd8":
+    if body[:2].tobytes() != b"\xff\xd8":
         return None
     position = 2
     while position + 4 <= len(body):

@@ -90,7 +90,8 @@ class Publisher(Generic[M]):
     def wait_for_subscribers(self, timeout: float) -> bool:
         """Block until a subscriber matches (so a first message is not lost), up to ``timeout``."""
         deadline = time.monotonic() + timeout
-        while not self._publisher.matching_status.matching:
+        # zenoh 1.10's stub types matching_status as bool; at run time it is a MatchingStatus
+        while not self._publisher.matching_status.matching:  # type: ignore[attr-defined]
             if time.monotonic() >= deadline:
                 return False
             time.sleep(0.005)
@@ -117,6 +118,7 @@ class ZenohBus(Subscriptions):
         self.settings = settings
         self.keys = Keys(settings.robot_id)
         self.rejects = RejectLog()
+        self.max_message_bytes = settings.max_message_bytes
         config = zenoh_config(settings)
         self.shm = ShmPayloads(shm_pool_bytes > 0 and shm_enabled(config), shm_pool_bytes)
         try:
@@ -126,10 +128,6 @@ class ZenohBus(Subscriptions):
                            f"connect={settings.connect}): {exc}") from exc
         self._closed = threading.Event()
         self.last_put = float("-inf")
-
-    @property
-    def max_message_bytes(self) -> int:
-        return self.settings.max_message_bytes
 
     # --- publish / subscribe -----------------------------------------------------------------
     def publisher(self, topic: Topic[M], *, compress: bool = False,
@@ -171,11 +169,12 @@ class ZenohBus(Subscriptions):
         replies = self._session.get(service.key, payload=encode(request), timeout=timeout)
         errors = []
         for reply in replies:
-            if reply.ok is None:
-                errors.append(reply.err.payload.to_bytes().decode(errors="replace"))
+            ok, err = reply.ok, reply.err
+            if ok is None:
+                errors.append("empty reply" if err is None else err.payload.to_bytes().decode(errors="replace"))
                 continue
             try:
-                return decode(reply.ok.payload.to_bytes(), service.reply)
+                return decode(ok.payload.to_bytes(), service.reply)
             except DecodeError as error:
                 errors.append(str(error))
         raise BusError(f"no valid reply from {service.key} within {timeout} s"

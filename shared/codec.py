@@ -32,7 +32,7 @@ from __future__ import annotations
 
 import struct
 from dataclasses import dataclass
-from typing import Any, TypeVar, get_args
+from typing import Any, TypeVar, get_args, overload
 
 import msgpack
 import numpy as np
@@ -216,8 +216,13 @@ def peek_type(payload: bytes | bytearray | memoryview, max_bytes: int = DEFAULT_
     return peek_header(payload, max_bytes).type
 
 
-def decode(payload: bytes | bytearray | memoryview, expected: type[M] | None = None, *,
-           max_bytes: int = DEFAULT_MAX_BYTES) -> M:
+@overload
+def decode(payload: bytes | bytearray | memoryview, expected: type[M], *, max_bytes: int = ...) -> M: ...
+@overload
+def decode(payload: bytes | bytearray | memoryview, expected: None = None, *,
+           max_bytes: int = ...) -> Message: ...
+def decode(payload: bytes | bytearray | memoryview, expected: type[Message] | None = None, *,
+           max_bytes: int = DEFAULT_MAX_BYTES) -> Message:
     """Parse and validate one message; with ``expected``, any other type is an error too."""
     data = _unpack(payload, max_bytes)
     model = _message_class(data)

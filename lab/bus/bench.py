@@ -30,6 +30,7 @@ import json
 import subprocess
 import sys
 import time
+from typing import Any
 
 import numpy as np
 
@@ -56,17 +57,15 @@ def synthetic_frame(seq: int) -> RGBDFrame:
     return RGBDFrame(stamp_ns=0, seq=seq, intrinsics=VGA, rgb=rgb, depth=depth)
 
 
-class _TimedDecoder:
+class _TimedDecoder(Decoder[RGBDFrame]):
     """``Decoder`` noting when the last decode started and ended (on the reading thread)."""
 
-    def __init__(self, decoder: Decoder[RGBDFrame]) -> None:
-        self._decoder = decoder
-        self.started_ns = 0
-        self.ended_ns = 0
+    started_ns = 0
+    ended_ns = 0
 
     def __call__(self, key: str, payload: bytes) -> RGBDFrame | None:
         self.started_ns = time.monotonic_ns()
-        message = self._decoder(key, payload)
+        message = super().__call__(key, payload)
         self.ended_ns = time.monotonic_ns()
         return message
 
@@ -87,8 +86,8 @@ def receive(endpoint: str, count: int) -> None:
     rows: list[list[int]] = []
     with ZenohBus(BusSettings(connect=(endpoint,))) as bus:
         topic = bus.keys.frames
-        decoder = _TimedDecoder(Decoder(topic.schema, bus.rejects, bus.max_message_bytes))
-        frames = _TimedLatest(decoder)  # type: ignore[arg-type]
+        decoder = _TimedDecoder(topic.schema, bus.rejects, bus.max_message_bytes)
+        frames = _TimedLatest(decoder)
         with bus._raw_subscriber(topic.key, frames.offer):  # what bus.latest() does, with timing
             print("ready", flush=True)
             while len(rows) < count:
@@ -139,7 +138,7 @@ def _wait_until(due: float, busy: bool) -> None:
 
 
 def run(frames: int, rate: float, compress: bool, shm_pool_bytes: int,
-        busy_wait: bool = False) -> dict[str, object]:
+        busy_wait: bool = False) -> dict[str, Any]:
     endpoint = f"tcp/127.0.0.1:{free_tcp_port()}"
     pool = [synthetic_frame(i) for i in range(8)]
     stamp_ns, put_start_ns, put_end_ns = (np.zeros(frames, np.int64) for _ in range(3))

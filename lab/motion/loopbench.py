@@ -16,13 +16,17 @@ from __future__ import annotations
 import argparse
 import sys
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from lab.report.metrics import MetricSettings, Received, compute_metrics
 from lab.report.table import markdown_table
 from services.motion.core import MotionCore, MotionSettings
 from services.pose.core import RoutePoint
 from services.pose.routemap import render_route_map
-from shared.schemas import Box, GroundTruth, RGBDFrame, TargetTrack, VelocityCommand
+from shared.schemas import Box, GroundTruth, PersonLost, RGBDFrame, TargetTrack, VelocityCommand
+
+if TYPE_CHECKING:
+    from services.sim.simulation import Simulation
 
 
 def oracle_track(frame: RGBDFrame, truth: GroundTruth, seq: int, min_visible: float) -> TargetTrack | None:
@@ -40,19 +44,24 @@ def oracle_track(frame: RGBDFrame, truth: GroundTruth, seq: int, min_visible: fl
         valid = patch[patch > 0]
         if valid.size:
             depth = float(sorted(valid.tolist())[valid.size // 2]) * frame.intrinsics.depth_scale
-    pl = 0 if truth.visible_fraction >= min_visible and depth > 0 else 1
+    pl: PersonLost = 0 if truth.visible_fraction >= min_visible and depth > 0 else 1
     return TargetTrack(stamp_ns=frame.stamp_ns, seq=seq, frame_seq=frame.seq, track_id=0, box=upper,
                        center=(u, v), depth_m=depth, psr=10.0 if pl == 0 else 3.0, psr_aver=10.0, pl=pl,
                        learned=pl == 0, latency_ms=0.0)
 
 
-def run(scenario_name: str, seed: int, settings: MotionSettings, min_visible: float):  # noqa: ANN201
+def run(scenario_name: str, seed: int, settings: MotionSettings, min_visible: float) -> tuple[
+        Simulation, list[Received[GroundTruth]], list[Received[TargetTrack]], list[Received[VelocityCommand]],
+        list[tuple[int, int]]]:
     from services.sim.scenarios import get_scenario
     from services.sim.simulation import SimSettings, Simulation
 
     sim = Simulation(get_scenario(scenario_name), seed, SimSettings(), closed_loop=True)
     core = MotionCore(settings)
-    truth, tracks, commands, frames = [], [], [], []
+    truth: list[Received[GroundTruth]] = []
+    tracks: list[Received[TargetTrack]] = []
+    commands: list[Received[VelocityCommand]] = []
+    frames: list[tuple[int, int]] = []
     for step in sim.run():
         now_ns = step.frame.stamp_ns
         frames.append((now_ns, now_ns))

@@ -31,7 +31,7 @@ from services.reid.service import ReidService
 from services.reid.settings import ReidSettings
 from shared.membus import MemoryBus
 from shared.runtime import ServiceRuntime
-from shared.schemas import Box, CameraIntrinsics, RGBDFrame, TargetTrack
+from shared.schemas import Box, CameraIntrinsics, PersonLost, RGBDFrame, TargetTrack
 from shared.settings import BusSettings
 
 WIDTH, HEIGHT = 640, 480
@@ -84,7 +84,7 @@ def _frame(rgb: np.ndarray, seq: int) -> RGBDFrame:
     return RGBDFrame(stamp_ns=time.time_ns(), seq=seq, intrinsics=intrinsics, rgb=rgb)
 
 
-def service_cpu(models: FaceModels, gallery: Gallery, frames: list[np.ndarray], pl: int,
+def service_cpu(models: FaceModels, gallery: Gallery, frames: list[np.ndarray], pl: PersonLost,
                 duration: float, fps: float, settings: ReidSettings) -> dict[str, float]:
     """Share of one core used by the service's loop turns at ``fps`` with the tracker at ``pl``."""
     core = ReidCore(settings, models, gallery)
@@ -138,7 +138,8 @@ def main(argv: list[str] | None = None) -> int:
         if faces:
             embeddings.append(models.embed(rgb, max(faces, key=lambda f: f.area)))
     gallery = Gallery("bench", np.stack(embeddings), models.files.recognizer_sha256)
-    for label, pl in (("idle (PL=0)", 0), ("searching (PL=2)", 2)):
+    states: tuple[tuple[str, PersonLost], ...] = (("idle (PL=0)", 0), ("searching (PL=2)", 2))
+    for label, pl in states:
         figures = service_cpu(models, gallery, frames, pl, args.duration, args.fps, settings)
         print(f"service {label} at {args.fps:g} fps for {args.duration:g} s: "
               f"CPU {100 * figures['cpu_share_of_one_core']:.1f} % of one core, "

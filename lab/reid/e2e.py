@@ -82,7 +82,7 @@ class Inbox:
     alive: set[str] = field(default_factory=set)
     lock: threading.Lock = field(default_factory=threading.Lock)
 
-    def add(self, name: str, message) -> None:
+    def add(self, name: str, message: object) -> None:
         with self.lock:
             getattr(self, name).append((time.monotonic(), message))
 
@@ -148,7 +148,7 @@ def _iou(a: Box, b: Box | None) -> float:
     return 0.0 if b is None else a.iou(b)
 
 
-def report(frames, truths, inbox: Inbox, published: dict[int, float], log_dir: Path,
+def report(frames: list[RGBDFrame], truths: list[GroundTruth], inbox: Inbox, published: dict[int, float], log_dir: Path,
            fps: float) -> int:
     truth_of = {t.frame_seq: t for t in truths}
     tracks = inbox.tracks

@@ -13,7 +13,7 @@ import sys
 from pathlib import Path
 
 from lab.report.build import build_report
-from lab.report.metrics import MetricSettings
+from lab.report.metrics import Metrics, MetricSettings
 from lab.report.table import markdown_table
 from services.pose.routemap import MapOutline
 from shared.camera_args import add_camera_arguments, camera_from_args
@@ -56,7 +56,7 @@ def main(argv: list[str] | None = None) -> int:
     from services.pose.mapfile import load_outline
 
     fixed_outline = load_outline(args.map) if args.map else None
-    results = {}
+    results: dict[str, Metrics] = {}
     for recording in args.recordings:
         if not recording.is_file():
             log.error("report: %s is not a file", recording)

@@ -12,7 +12,7 @@ from lab.report.metrics import DEFAULT_METRIC_SETTINGS, Metrics, MetricSettings,
 from lab.report.table import markdown_table
 from services.pose.core import PoseCore, PoseSettings, Route, RoutePoint
 from services.pose.routemap import MapOutline, render_route_map
-from shared.schemas import VelocityCommand
+from shared.schemas import RobotPose, TargetTrack, VelocityCommand
 
 log = logging.getLogger("humanfollow.report")
 
@@ -24,9 +24,9 @@ def routes(streams: Streams, settings: MetricSettings) -> tuple[list[RoutePoint]
     predicted person route is the pose service's TargetPose with PL = 0, else recomputed from the
     tracks and that robot path with the same back-projection.
     """
-    by_source: dict[str, list] = {}
-    for r in streams.robot_poses:
-        by_source.setdefault(r.msg.source, []).append(r.msg)
+    by_source: dict[str, list[RobotPose]] = {}
+    for received in streams.robot_poses:
+        by_source.setdefault(received.msg.source, []).append(received.msg)
     preferred = next((name for name in ("slam", "truth", "odometry") if name in by_source), None)
     if preferred is not None:  # one source only: SLAM (map frame) and odometry (odom frame) differ
         robot_poses = by_source[preferred]
@@ -42,14 +42,14 @@ def routes(streams: Streams, settings: MetricSettings) -> tuple[list[RoutePoint]
         person = route.points
     else:
         core = PoseCore(PoseSettings(intrinsics=settings.intrinsics, mount=settings.mount, max_pose_age_s=1e9))
-        events = sorted([(p.stamp_ns, 0, p) for p in robot_poses]
-                        + [(t.msg.stamp_ns, 1, t.msg) for t in streams.tracks],
-                        key=lambda e: (e[0], e[1]))
-        for _, kind, message in events:
-            if kind == 0:
-                core.on_robot_pose(message, 0.0)  # type: ignore[arg-type]
+        events: list[tuple[int, int, RobotPose | TargetTrack]] = sorted(
+            [(p.stamp_ns, 0, p) for p in robot_poses] + [(t.msg.stamp_ns, 1, t.msg) for t in streams.tracks],
+            key=lambda e: (e[0], e[1]))
+        for _, _, message in events:  # a pose before a track of the same stamp
+            if isinstance(message, RobotPose):
+                core.on_robot_pose(message, 0.0)
             else:
-                core.on_track(message, 0.0)  # type: ignore[arg-type]
+                core.on_track(message, 0.0)
         person = list(core.person_route.points)
     true_person = [RoutePoint(r.msg.stamp_ns, p.x, p.y) for r in streams.truth for p in r.msg.people if p.is_target]
     return robot, person, true_person

@@ -15,7 +15,7 @@ from pathlib import Path
 from lab.report.metrics import Received
 from shared.codec import DecodeError, decode
 from shared.recording.mcapfile import RecordingReader
-from shared.schemas import GroundTruth, RGBDFrame, RobotPose, TargetPose, TargetTrack, VelocityCommand
+from shared.schemas import GroundTruth, Message, RGBDFrame, RobotPose, TargetPose, TargetTrack, VelocityCommand
 
 log = logging.getLogger("humanfollow.report")
 
@@ -35,9 +35,10 @@ class Streams:
     damage: list[str] = field(default_factory=list)
 
 
-_TYPES = {"ground_truth": ("truth", GroundTruth), "target_track": ("tracks", TargetTrack),
-          "velocity_command": ("commands", VelocityCommand), "robot_pose": ("robot_poses", RobotPose),
-          "target_pose": ("target_poses", TargetPose)}
+_TYPES: dict[str, tuple[str, type[Message]]] = {
+    "ground_truth": ("truth", GroundTruth), "target_track": ("tracks", TargetTrack),
+    "velocity_command": ("commands", VelocityCommand), "robot_pose": ("robot_poses", RobotPose),
+    "target_pose": ("target_poses", TargetPose)}
 
 
 def load_streams(path: Path, robot_pose_keys: Iterable[str] = ()) -> Streams:

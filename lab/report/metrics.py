@@ -192,7 +192,7 @@ def compute_metrics(truth: Sequence[Received[GroundTruth]], tracks: Sequence[Rec
     follows = tuple(next(((c.log_ns - t) / 1e9 for c in commands if c.log_ns >= t and follows_target(c)), None)
                     for t in returned)
 
-    frame_log = {}
+    frame_log: dict[int, int] = {}
     for stamp, log_ns in frame_receipts:
         frame_log.setdefault(stamp, log_ns)
     latencies = [(c.log_ns - frame_log[s]) / 1e6 for s, c in first_command.items() if s in frame_log]

@@ -23,6 +23,7 @@ import logging
 import re
 import sys
 import time
+from collections.abc import Sequence
 from pathlib import Path
 
 import cv2
@@ -31,7 +32,7 @@ import numpy as np
 from lab.tracker.indicators import describe, pl_changes, plot_indicators
 from lab.tracker.longterm import iou, read_groundtruth
 from lab.tracker.results_io import write_jsonl
-from services.tracker.following import Following, FollowingSettings
+from services.tracker.following import BoxXYWH, Following, FollowingSettings
 from shared.schemas import TargetTrack
 
 log = logging.getLogger("humanfollow.tracker.experiments")
@@ -62,7 +63,7 @@ def make_following(settings: FollowingSettings) -> Following:
     return Following(settings)  # the tracker core named by settings.tracker
 
 
-def run_sequence(frames: list[np.ndarray], init_box, settings: FollowingSettings, fps: float,
+def run_sequence(frames: list[np.ndarray], init_box: BoxXYWH, settings: FollowingSettings, fps: float,
                  depths: list[np.ndarray] | None = None) -> tuple[list[TargetTrack], float]:
     """TargetTracks of every frame (the first is the init) and the mean ms per tracked frame.
 
@@ -108,12 +109,12 @@ def jogging_checks(tracks: list[TargetTrack], ious: np.ndarray) -> dict[str, boo
     }
 
 
-def _runs(frames: list[np.ndarray]) -> str:
+def _runs(frames: Sequence[int]) -> str:
     """'70-79, 85' style list of 1-based frame numbers."""
     if not frames:
         return "none"
     spans, start, prev = [], frames[0], frames[0]
-    for f in frames[1:] + [None]:
+    for f in [*frames[1:], None]:
         if f is not None and f == prev + 1:
             prev = f
             continue
@@ -142,7 +143,7 @@ def jogging(args: argparse.Namespace) -> int:
         learned_lost = [t.frame_seq for t in tracks if t.learned and t.pl >= 1]
         out.write(f"learning while PL >= 1: {'never' if not learned_lost else _runs(learned_lost)}\n")
         out.write(f"mean IoU {ious.mean():.3f}; IoU >= 0.5 on {(ious >= 0.5).mean():.1%} of frames; "
-                  f"frames with IoU < 0.5: {_runs([i + 1 for i in np.flatnonzero(ious < 0.5)])}\n")
+                  f"frames with IoU < 0.5: {_runs([int(i) + 1 for i in np.flatnonzero(ious < 0.5)])}\n")
         out.write("IoU per frame (1-based, 10 a line):\n")
         for row in range(0, len(ious), 10):
             out.write(f"  {row + 1:4d}: " + " ".join(f"{v:.2f}" for v in ious[row:row + 10]) + "\n")
@@ -165,8 +166,8 @@ def stats(args: argparse.Namespace) -> int:
               "n p50 p95 | occlusion frames\n")
     for folder in sorted(p for p in args.otb.iterdir() if (p / "img").is_dir()):
         targets = sorted(int(m.group(1)) for f in folder.glob("groundtruth_rect_*.txt")
-                         if (m := re.match(r"groundtruth_rect_(\d+)\.txt", f.name))) or [None]
-        for target in targets:
+                         if (m := re.match(r"groundtruth_rect_(\d+)\.txt", f.name)))
+        for target in (targets if targets else [None]):  # [None]: the sequence's one groundtruth_rect.txt
             frames, truth = load_otb(folder, target)
             tracks, _ = run_sequence(frames, truth[0], FollowingSettings(), args.fps)
             ious = overlaps_of(tracks, truth)

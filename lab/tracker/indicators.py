@@ -74,7 +74,7 @@ def plot_indicators(tracks: Sequence[TargetTrack], out: Path, title: str = "",
     # an init frame has no response map yet (PSR_Aver 0): left out of the PSR curves
     psr_aver = [nan if t.psr_aver <= 0 else t.psr_aver for t in tracks]
     psr = [nan if t.psr_aver <= 0 else t.psr for t in tracks]
-    panels = [
+    panels: list[tuple[str, Sequence[float], str]] = [
         ("a  PSR_Aver", psr_aver, "tab:blue"),
         ("b  PSR", psr, "tab:orange"),
         ("c  depth [m]", [t.depth_m for t in tracks], "tab:green"),

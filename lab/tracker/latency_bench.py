@@ -96,10 +96,15 @@ def main(argv: list[str] | None = None) -> int:
             received.append((track, now))
 
     alive = threading.Event()
+
+    def on_alive(name: str, up: bool) -> None:
+        if up and name == "tracker":
+            alive.set()
+
     try:
         time.sleep(0.5)
         with ZenohBus(BusSettings(robot_id=robot, connect=(f"tcp/127.0.0.1:{port}",))) as bus, \
-                bus.watch_alive(lambda name, up: up and name == "tracker" and alive.set()), \
+                bus.watch_alive(on_alive), \
                 bus.subscribe(bus.keys.tracks, on_track), bus.publisher(bus.keys.frames) as frames:
             if not alive.wait(60.0) or not frames.wait_for_subscribers(10.0):
                 sys.stderr.write("the tracker service did not come up\n")

@@ -21,6 +21,7 @@ import sys
 import time
 from collections.abc import Iterator
 from pathlib import Path
+from typing import TypeVar
 
 import numpy as np
 
@@ -36,12 +37,13 @@ from lab.tracker.results_io import write_jsonl
 from services.tracker.following import FollowingSettings
 from shared.codec import DecodeError, decode
 from shared.recording.mcapfile import RecordingReader
-from shared.schemas import GroundTruth, RGBDFrame, TargetTrack
+from shared.schemas import Box, GroundTruth, Message, RGBDFrame, TargetTrack
 
 log = logging.getLogger("humanfollow.tracker.replay_eval")
+M = TypeVar("M", bound=Message)
 
 
-def _decoded(path: Path, wanted: type) -> Iterator:
+def _decoded(path: Path, wanted: type[M]) -> Iterator[M]:
     kind = wanted.model_fields["type"].default
     for recorded in RecordingReader(path):
         if recorded.schema_name != kind:
@@ -52,7 +54,7 @@ def _decoded(path: Path, wanted: type) -> Iterator:
             log.error("skipping an undecodable %s: %s", kind, error)
 
 
-def _xywh(box) -> tuple[float, float, float, float]:
+def _xywh(box: Box) -> tuple[float, float, float, float]:
     return (box.x, box.y, box.w, box.h)
 
 
@@ -81,7 +83,7 @@ def run(path: Path, truth: dict[int, GroundTruth],
 def report(name: str, pairs: list[tuple[TargetTrack, GroundTruth]], min_visible: float, out_dir: Path) -> None:
     tracks = [t for t, _ in pairs]
     visible = np.array([g.target_box is not None and g.visible_fraction >= min_visible for _, g in pairs])
-    omega = np.array([iou(_xywh(t.box), _xywh(g.target_box)) if v else 0.0
+    omega = np.array([iou(_xywh(t.box), _xywh(g.target_box)) if v and g.target_box is not None else 0.0
                       for (t, g), v in zip(pairs, visible)])
     lt_pl = longterm_scores(omega, pl_confidence([t.pl for t in tracks]), visible)
     lt_psr = longterm_scores(omega, psr_confidence([t.psr for t in tracks], [t.psr_aver for t in tracks]), visible)

@@ -16,14 +16,14 @@ from services.sim.simulation import SimSettings, Simulation
 from shared.codec import encode
 from shared.keys import Keys, Topic
 from shared.recording.mcapfile import RecordingWriter, WriterSettings
-from shared.schemas import Message
+from shared.schemas import GroundTruth, RGBDFrame, RobotPose
 
 NEVER_S = 1e9
 """Flush interval that never triggers: chunks are cut by size, independent of wall time."""
 
 
 def render_messages(scenario_name: str, seed: int, settings: SimSettings, keys: Keys,
-                    duration_s: float | None = None) -> Iterator[tuple[Topic, Message]]:
+                    duration_s: float | None = None) -> Iterator[tuple[Topic, RGBDFrame | GroundTruth | RobotPose]]:
     """(topic, message) for every frame of an open-loop run: frame, truth, odometry, SLAM pose."""
     sim = Simulation(get_scenario(scenario_name), seed, settings, closed_loop=False)
     frames = sim.frame_count if duration_s is None else int(round(duration_s * settings.fps))

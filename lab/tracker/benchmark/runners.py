@@ -48,7 +48,8 @@ class RunResult:
 def run_eco(target: Target, settings: EcoSettings) -> RunResult:
     """ECO-HC with learning on every frame (the OTB protocol)."""
     tracker = EcoTracker(settings)
-    first = tuple(float(v) for v in target.truth[0])
+    x, y, w, h = (float(v) for v in target.truth[0])
+    first = (x, y, w, h)
     start, cpu = time.perf_counter(), time.process_time()
     tracker.initialize(target.frames_rgb[0], first)
     init_seconds, init_cpu = time.perf_counter() - start, time.process_time() - cpu
