@@ -217,10 +217,10 @@ def resolve(profile: Profile, *, python: str, params: Iterable[str] = (),
         return PLACEHOLDER.sub(lambda match: values[match.group(1)], arg)
 
     processes = []
-    for name, spec in profile.services.items():
-        module = spec.module or f"services.{name}"
-        env = {**(dict(bus_env) if spec.bus else {}), **spec.env}
+    for name, service in profile.services.items():
+        module = service.module or f"services.{name}"
+        env = {**(dict(bus_env) if service.bus else {}), **service.env}
         processes.append(ProcessSpec(
-            name=name, argv=(python, "-m", module, *(fill(arg) for arg in spec.args)),
-            env=env, restart=spec.restart, ends_launch=spec.ends_launch))
+            name=name, argv=(python, "-m", module, *(fill(arg) for arg in service.args)),
+            env=env, restart=service.restart, ends_launch=service.ends_launch))
     return processes

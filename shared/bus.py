@@ -23,7 +23,7 @@ import zenoh
 
 from shared.arrays import carries_arrays
 from shared.codec import DecodeError, decode, encode
-from shared.delivery import Closer, RejectLog, Subscriptions, guarded
+from shared.delivery import Closer, RejectLog, Subscriptions, TypedPublisher, guarded
 from shared.keys import Keys, Service, Topic
 from shared.schemas import Message
 from shared.settings import BusSettings
@@ -131,7 +131,7 @@ class ZenohBus(Subscriptions):
 
     # --- publish / subscribe -----------------------------------------------------------------
     def publisher(self, topic: Topic[M], *, compress: bool = False,
-                  reliable: bool | None = None) -> Publisher[M]:
+                  reliable: bool | None = None) -> TypedPublisher[M]:
         return Publisher(self, topic, compress, reliable)
 
     def _raw_subscriber(self, key_expr: str, offer: Callable[[str, bytes], None]) -> Closer:

@@ -11,7 +11,7 @@ import logging
 import threading
 import time
 from collections.abc import Callable
-from typing import Generic, TypeVar
+from typing import Generic, Protocol, Self, TypeVar
 
 from shared.codec import DecodeError, decode, peek_type
 from shared.keys import Topic
@@ -20,6 +20,21 @@ from shared.schemas import Message
 log = logging.getLogger("humanfollow.bus")
 
 M = TypeVar("M", bound=Message)
+M_contra = TypeVar("M_contra", bound=Message, contravariant=True)
+
+
+class TypedPublisher(Protocol[M_contra]):
+    """The publish side both buses hand out (``shared.bus.Publisher``, ``shared.membus.MemoryPublisher``)."""
+
+    def put(self, message: M_contra) -> None: ...
+
+    def wait_for_subscribers(self, timeout: float) -> bool: ...
+
+    def close(self) -> None: ...
+
+    def __enter__(self) -> Self: ...
+
+    def __exit__(self, *exc: object) -> None: ...
 
 
 class RejectLog:

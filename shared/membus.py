@@ -13,7 +13,7 @@ from typing import Generic, TypeVar
 
 from shared.bus import BusError
 from shared.codec import DEFAULT_MAX_BYTES, DecodeError, decode, encode
-from shared.delivery import Closer, RejectLog, Subscriptions, guarded
+from shared.delivery import Closer, RejectLog, Subscriptions, TypedPublisher, guarded
 from shared.keys import Keys, Service, Topic
 from shared.schemas import Message
 
@@ -95,7 +95,7 @@ class MemoryBus(Subscriptions):
                 lambda: any(key_matches(expr, key) for expr, _ in self._subscribers), timeout)
 
     def publisher(self, topic: Topic[M], *, compress: bool = False,
-                  reliable: bool | None = None) -> MemoryPublisher[M]:
+                  reliable: bool | None = None) -> TypedPublisher[M]:
         """``reliable`` is accepted for interface parity: memory never loses a message."""
         return MemoryPublisher(self, topic, compress)
 

@@ -17,10 +17,12 @@ from collections import deque
 from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import cv2
 import numpy as np
 from rosbags.highlevel import AnyReader
+from rosbags.interfaces import Connection
 from rosbags.typesys import Stores, get_typestore
 
 from services.camera.frames import SourceError, SourceFrame, nominal_intrinsics
@@ -36,6 +38,15 @@ _COLOUR_CHANNELS = {  # encoding -> (channels, OpenCV conversion to RGB or None)
 
 
 @dataclass
+class _CameraInfo:
+    """The latest CameraInfo message and the intrinsics made from it (for one image size)."""
+
+    msg: object = None
+    intrinsics: CameraIntrinsics | None = None
+    key: tuple[int, tuple[int, ...]] | None = None
+
+
+@dataclass
 class _Raw:
     stamp_ns: int
     msg: object
@@ -43,32 +54,33 @@ class _Raw:
     ordinal: int
 
 
-def _stamp(msg: object, fallback_ns: int) -> int:
-    stamp = msg.header.stamp  # type: ignore[attr-defined]
+# rosbags builds its message classes at run time: their fields are read untyped (Any)
+def _stamp(msg: Any, fallback_ns: int) -> int:
+    stamp = msg.header.stamp
     ns = int(stamp.sec) * 1_000_000_000 + int(stamp.nanosec)
     return ns if ns > 0 else fallback_ns
 
 
-def _pixels(msg: object, dtype: np.dtype, channels: int) -> np.ndarray:
+def _pixels(msg: Any, dtype: np.dtype, channels: int) -> np.ndarray:
     """The image buffer as H×W(×C) honouring row stride and byte order."""
-    height, width, step = int(msg.height), int(msg.width), int(msg.step)  # type: ignore[attr-defined]
-    data = np.asarray(msg.data, dtype=np.uint8)  # type: ignore[attr-defined]
+    height, width, step = int(msg.height), int(msg.width), int(msg.step)
+    data = np.asarray(msg.data, dtype=np.uint8)
     if data.size < height * step or step < width * channels * dtype.itemsize:
         raise ValueError(f"image buffer of {data.size} bytes is too small for {width}x{height}, step {step}")
     rows = data[: height * step].reshape(height, step)[:, : width * channels * dtype.itemsize]
-    big = bool(msg.is_bigendian)  # type: ignore[attr-defined]
+    big = bool(msg.is_bigendian)
     image = rows.copy().view(dtype.newbyteorder(">" if big else "<")).astype(dtype, copy=False)
     return image.reshape(height, width, channels) if channels > 1 else image.reshape(height, width)
 
 
-def colour_to_rgb(msg: object, msgtype: str) -> np.ndarray:
+def colour_to_rgb(msg: Any, msgtype: str) -> np.ndarray:
     """A ROS colour image message as contiguous H×W×3 uint8 RGB."""
     if msgtype == COMPRESSED:
-        bgr = cv2.imdecode(np.asarray(msg.data, dtype=np.uint8), cv2.IMREAD_COLOR)  # type: ignore[attr-defined]
+        bgr = cv2.imdecode(np.asarray(msg.data, dtype=np.uint8), cv2.IMREAD_COLOR)
         if bgr is None:
-            raise ValueError(f"undecodable compressed image ({msg.format})")  # type: ignore[attr-defined]
+            raise ValueError(f"undecodable compressed image ({msg.format})")
         return cv2.cvtColor(bgr, cv2.COLOR_BGR2RGB)
-    encoding = str(msg.encoding).lower()  # type: ignore[attr-defined]
+    encoding = str(msg.encoding).lower()
     if encoding not in _COLOUR_CHANNELS:
         raise ValueError(f"unsupported colour encoding {encoding!r}")
     channels, conversion = _COLOUR_CHANNELS[encoding]
@@ -76,9 +88,9 @@ def colour_to_rgb(msg: object, msgtype: str) -> np.ndarray:
     return cv2.cvtColor(image, conversion) if conversion is not None else image
 
 
-def depth_to_mm(msg: object) -> np.ndarray:
+def depth_to_mm(msg: Any) -> np.ndarray:
     """A ROS depth image message as H×W uint16 millimetres (0 = no reading)."""
-    encoding = str(msg.encoding).upper()  # type: ignore[attr-defined]
+    encoding = str(msg.encoding).upper()
     if encoding in ("16UC1", "MONO16"):
         return _pixels(msg, np.dtype(np.uint16), 1)
     if encoding == "32FC1":
@@ -106,15 +118,17 @@ class RosbagSource:
         except Exception as error:  # rosbags raises many unrelated types for unreadable bags
             raise SourceError(self.path, None, f"not a readable ROS bag: {error}") from None
         images = [c for c in self.reader.connections if c.msgtype in (IMAGE, COMPRESSED)]
-        self.colour = self._pick(images, colour_topic, want_depth=False)
+        colour = self._pick(images, colour_topic, want_depth=False)
+        assert colour is not None  # for colour, _pick raises rather than finding nothing
+        self.colour = colour
         depth = self._pick([c for c in images if c.msgtype == IMAGE], depth_topic, want_depth=True)
         self.depth = depth if depth_topic or (depth and depth.topic != self.colour.topic) else None
         infos = [c for c in self.reader.connections if c.msgtype == INFO]
         prefix = self.colour.topic.rsplit("/", 1)[0]
         same_camera = [c for c in infos if c.topic.rsplit("/", 1)[0] == prefix]
-        self.info = (same_camera or infos or [None])[0]
+        self.info = (same_camera or infos)[0] if infos else None
 
-    def _pick(self, images: list, topic: str | None, want_depth: bool):
+    def _pick(self, images: list[Connection], topic: str | None, want_depth: bool) -> Connection | None:
         if topic is not None:
             found = [c for c in images if c.topic == topic]
             if not found:
@@ -152,10 +166,10 @@ class RosbagSource:
     def __iter__(self) -> Iterator[SourceFrame]:
         pending: deque[_Raw] = deque()
         depth_window: deque[_Raw] = deque(maxlen=2)
-        state = {"info": None, "intrinsics": None, "intrinsics_key": None}
+        state = _CameraInfo()
         for kind, raw in self._records():
             if kind == "info":
-                state["info"] = raw.msg
+                state.msg = raw.msg
             elif kind == "colour":
                 pending.append(raw)
                 if self.depth is None:
@@ -175,7 +189,7 @@ class RosbagSource:
             return None
         return best
 
-    def _frame(self, colour: _Raw, depth: _Raw | None, state: dict) -> SourceFrame:
+    def _frame(self, colour: _Raw, depth: _Raw | None, state: _CameraInfo) -> SourceFrame:
         try:
             rgb = colour_to_rgb(colour.msg, colour.msgtype)
             depth_mm = depth_to_mm(depth.msg) if depth is not None else None
@@ -184,12 +198,11 @@ class RosbagSource:
         if depth_mm is not None and depth_mm.shape != rgb.shape[:2]:
             raise SourceError(self.path, colour.ordinal,
                               f"depth {depth_mm.shape} is not registered to colour {rgb.shape[:2]}")
-        cache_key = (id(state["info"]), rgb.shape[:2])
-        if state["intrinsics_key"] != cache_key:
-            state["intrinsics"] = self._intrinsics(state["info"], rgb.shape[1], rgb.shape[0])
-            state["intrinsics_key"] = cache_key
-        intrinsics = state["intrinsics"]
-        return SourceFrame(colour.ordinal, colour.stamp_ns, rgb, depth_mm, intrinsics, None)
+        cache_key = (id(state.msg), rgb.shape[:2])
+        if state.intrinsics is None or state.key != cache_key:
+            state.intrinsics = self._intrinsics(state.msg, rgb.shape[1], rgb.shape[0])
+            state.key = cache_key
+        return SourceFrame(colour.ordinal, colour.stamp_ns, rgb, depth_mm, state.intrinsics, None)
 
     def close(self) -> None:
         self.reader.close()

@@ -28,7 +28,7 @@ def load_outline(name_or_path: str | Path) -> MapOutline:
     from services.sim.world import load_map  # the simulator owns the format
 
     world = load_map(name_or_path)
-    walls = tuple((tuple(w.start), tuple(w.end)) for w in world.walls if w.base_m < 0.5)
+    walls = tuple((w.start, w.end) for w in world.walls if w.base_m < 0.5)
     obstacles = tuple(circle(p.at[0], p.at[1], p.radius_m) for p in world.pillars) + tuple(
         rectangle(b.at[0], b.at[1], b.size_m[0], b.size_m[1], math.radians(b.yaw_deg)) for b in world.boxes)
-    return MapOutline(walls=walls, obstacles=obstacles, name=world.name)  # type: ignore[arg-type]
+    return MapOutline(walls=walls, obstacles=obstacles, name=world.name)

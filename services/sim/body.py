@@ -66,8 +66,9 @@ class Dresser:
         self.looks = looks
         self.shirt = make_texture(looks.shirt, rng)
         self.trousers = make_texture(looks.trousers, rng)
+        r, g, b = (int(c * 0.6) for c in looks.hair)
         self.hair = make_texture(TextureSpec(pattern="hair", colour=looks.hair,
-                                             colour2=tuple(int(c * 0.6) for c in looks.hair), noise=6.0), rng)
+                                             colour2=(r, g, b), noise=6.0), rng)
         face = load_face(looks.face)
         self.face_size = face.shape[:2]
         self.face = shaded_table(face.reshape(-1, 3))

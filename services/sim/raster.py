@@ -14,6 +14,7 @@ from dataclasses import dataclass
 
 import cv2
 import numpy as np
+import numpy.typing as npt
 
 from services.sim.camera_view import CameraView
 
@@ -109,7 +110,7 @@ class Quad:
         return np.cross(self.edge_s, self.edge_t)
 
 
-def make_quad(corner, edge_s, edge_t) -> Quad:  # noqa: ANN001 - array-likes
+def make_quad(corner: npt.ArrayLike, edge_s: npt.ArrayLike, edge_t: npt.ArrayLike) -> Quad:
     return Quad(*(np.asarray(v, np.float64) for v in (corner, edge_s, edge_t)))
 
 

@@ -9,6 +9,7 @@ high; people are always cast at full resolution so faces keep their detail.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import cv2
@@ -32,13 +33,13 @@ class PersonToDraw:
     is_target: bool
 
 
-def _plain(texture: Texture, shade: float):
+def _plain(texture: Texture, shade: float) -> Callable[[SurfaceHit], np.ndarray]:
     def colour(hit: SurfaceHit) -> np.ndarray:
         return texture.sample(hit.q[0], hit.q[1], shade)
     return colour
 
 
-def _wrapped(texture: Texture, radius: float):
+def _wrapped(texture: Texture, radius: float) -> Callable[[SurfaceHit], np.ndarray]:
     def colour(hit: SurfaceHit) -> np.ndarray:
         return texture.sample(hit.q[1] * np.float32(radius), hit.q[2], hit.shade)
     return colour

@@ -64,7 +64,8 @@ class Sensor:
         valid = cv2.inRange(z, s.min_range_m, s.max_range_m)   # NaN and inf fall outside
         z = np.fmin(z, np.float32(s.max_range_m + 1.0))   # NaN/inf -> just beyond range
         spread = cv2.morphologyEx(z, cv2.MORPH_GRADIENT, self.kernel)
-        edges = cv2.compare(spread, s.edge_jump_m, cv2.CMP_GT)
+        # OpenCV compares with a scalar src2 too; its stubs list only arrays
+        edges = cv2.compare(spread, s.edge_jump_m, cv2.CMP_GT)  # type: ignore[call-overload]
         holes = cv2.bitwise_or(cv2.bitwise_and(edges, self._window(self.edge_hole_bank, offsets[0])),
                                self._window(self.dropout_bank, offsets[1]))
         valid = cv2.subtract(valid, holes)

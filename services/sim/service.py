@@ -129,6 +129,7 @@ def run(bus: ZenohBus | MemoryBus, settings: SimServiceSettings, stopping: threa
                         break
                 elif settings.pacing == "lockstep":
                     timeout = settings.lockstep_timeout_s if tracking else settings.lockstep_startup_wait_s
+                    assert tracks is not None  # subscribed above for lockstep pacing
                     tracking = _wait_for_track(tracks, step.index, timeout, stopping) or tracking
                     _wait_for_command(commands, sim, settings, counters)
         finally:

@@ -12,6 +12,7 @@ comes from ``numpy.random.default_rng(seed)``, so a run is byte-identical for a 
 from __future__ import annotations
 
 import math
+from collections.abc import Iterator
 from dataclasses import dataclass
 
 import numpy as np
@@ -146,7 +147,7 @@ class Simulation:
                          source="slam", covariance=_diag(s.slam_sigma_xy ** 2, s.slam_sigma_yaw ** 2))
         return SimStep(self.index, now, frame, truth, odometry, slam, buf)
 
-    def run(self, frames: int | None = None):
+    def run(self, frames: int | None = None) -> Iterator[SimStep]:
         """Generator of the next ``frames`` steps (default: the rest of the scenario)."""
         total = self.frame_count if frames is None else self.index + 1 + frames
         while self.index + 1 < total:

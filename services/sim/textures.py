@@ -44,7 +44,7 @@ def pack_rgb(rgb: np.ndarray) -> np.ndarray:
     return rgba.view("<u4")[..., 0]
 
 
-def shade_levels(shade: np.ndarray | float) -> np.ndarray | int:
+def shade_levels(shade: np.ndarray | float | np.floating) -> np.ndarray | int:
     """Light factor -> index of the pre-shaded copy."""
     scale = np.float32((SHADE_LEVELS - 1) / MAX_SHADE)
     if isinstance(shade, np.ndarray):

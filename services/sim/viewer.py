@@ -78,7 +78,7 @@ class Video:
         picture = annotated(frame, truth)
         if self.writer is None:
             self.path.parent.mkdir(parents=True, exist_ok=True)
-            fourcc = cv2.VideoWriter_fourcc(*"mp4v")
+            fourcc = cv2.VideoWriter.fourcc(*"mp4v")
             self.writer = cv2.VideoWriter(str(self.path), fourcc, self.fps, (picture.shape[1], picture.shape[0]))
             if not self.writer.isOpened():
                 raise OSError(f"cannot open video writer for {self.path}")

@@ -100,8 +100,8 @@ class SampleSpace:
         nearest = int(np.argmin(new_distance))
         pair_distance = diag[:, None] + diag[None, :] - 2.0 * self.gram
         np.fill_diagonal(pair_distance, np.inf)
-        p, q = np.unravel_index(int(np.argmin(pair_distance)), pair_distance.shape)
-        p, q = int(min(p, q)), int(max(p, q))
+        i, j = np.unravel_index(int(np.argmin(pair_distance)), pair_distance.shape)
+        p, q = int(min(i, j)), int(max(i, j))
         if new_distance[nearest] < pair_distance[p, q]:
             w_old = self.weights[nearest]
             a, b = w_old / (w_old + rate), rate / (w_old + rate)

@@ -48,7 +48,8 @@ class ScaleFilter:
         area = float(init_target_size[0] * init_target_size[1])
         factor = np.sqrt(settings.scale_model_max_area / area) if area > settings.scale_model_max_area else 1.0
         min_side = 2 * settings.scale_hog_cell_size
-        self.model_size = tuple(max(int(np.floor(s * factor)), min_side) for s in init_target_size)
+        model_h, model_w = (max(int(np.floor(s * factor)), min_side) for s in init_target_size)
+        self.model_size = (model_h, model_w)
         self.numerator_sample: np.ndarray | None = None
         self.basis: np.ndarray | None = None
         self.numerator_f: np.ndarray | None = None
@@ -73,13 +74,13 @@ class ScaleFilter:
         """Learn from the target at ``centre`` and the current ``scale``."""
         lr = self.settings.scale_learning_rate
         sample = self.samples(image, centre, base_size, scale)
-        first = self.numerator_sample is None
-        self.numerator_sample = sample if first else (1 - lr) * self.numerator_sample + lr * sample
+        numerator, denominator = self.numerator_sample, self.denominator_f
+        self.numerator_sample = sample if numerator is None else (1 - lr) * numerator + lr * sample
         self.basis = np.linalg.qr(self.numerator_sample)[0]
         basis_den = np.linalg.qr(sample)[0]
         self.numerator_f = self.label_f[None, :] * np.conj(self._project(self.basis, self.numerator_sample))
         new_den = np.sum(np.abs(self._project(basis_den, sample)) ** 2, axis=0)
-        self.denominator_f = new_den if first else (1 - lr) * self.denominator_f + lr * new_den
+        self.denominator_f = new_den if denominator is None else (1 - lr) * denominator + lr * new_den
 
     def estimate(self, image: np.ndarray, centre: tuple[float, float], base_size: tuple[float, float],
                  scale: float) -> float:
