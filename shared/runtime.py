@@ -12,18 +12,20 @@ stopped service never leaves a session open (which would hang the interpreter at
 
 from __future__ import annotations
 
+import collections
 import logging
 import signal
 import sys
 import threading
 import time
 from contextlib import ExitStack
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from types import FrameType
-from typing import Literal
+from typing import Any, Literal
 
 from shared.bus import ZenohBus
 from shared.membus import MemoryBus
+from shared.node import DeclaredBus, Node
 from shared.schemas import Health
 from shared.settings import BusSettings, configure_logging
 
@@ -37,17 +39,30 @@ HealthState = Literal["starting", "running", "degraded", "stopping"]
 
 @dataclass
 class Counters:
-    """Frame counters reported in ``Health``; the service loop increments them."""
+    """Frame counters reported in ``Health``; the service loop increments them.
+
+    ``rejected_kinds`` splits ``rejected`` by the kind of fault (``shared.plausibility``), so a
+    monitor can tell a flood of tiny boxes from a stale stream; ``Health.detail`` lists it.
+    """
 
     frames_in: int = 0
     frames_out: int = 0
     dropped: int = 0
     rejected: int = 0
+    rejected_kinds: collections.Counter[str] = field(default_factory=collections.Counter)
+
+
+def rejection_summary(counters: Counters, undecodable: int = 0) -> str:
+    """``rejected box-too-small=3 undecodable=1``, or "" when nothing was rejected."""
+    kinds = dict(sorted(counters.rejected_kinds.items()))
+    if undecodable:
+        kinds["undecodable"] = undecodable
+    return "rejected " + " ".join(f"{kind}={n}" for kind, n in kinds.items()) if kinds else ""
 
 
 class ServiceRuntime:
     def __init__(self, name: str, settings: BusSettings, *, bus: ZenohBus | MemoryBus | None = None,
-                 health_period: float = 1.0, handle_signals: bool = True) -> None:
+                 health_period: float = 1.0, handle_signals: bool = True, node: Node[Any] | None = None) -> None:
         self.name = name
         self.settings = settings
         self.counters = Counters()
@@ -59,6 +74,7 @@ class ServiceRuntime:
         self._detail = ""
         self._stack = ExitStack()
         self._seq = 0
+        self._node = node
         self.bus: ZenohBus | MemoryBus
 
     @property
@@ -89,9 +105,11 @@ class ServiceRuntime:
     def health(self) -> Health:
         self._seq += 1
         rejected = self.counters.rejected + self.bus.rejected
+        summary = rejection_summary(self.counters, self.bus.rejected)
+        detail = "; ".join(part for part in (self._detail, summary) if part)
         return Health(stamp_ns=time.time_ns(), seq=self._seq, service=self.name, state=self._state,
                       frames_in=self.counters.frames_in, frames_out=self.counters.frames_out,
-                      dropped=self.counters.dropped, rejected=rejected, detail=self._detail)
+                      dropped=self.counters.dropped, rejected=rejected, detail=detail)
 
     def _health_loop(self) -> None:
         with self.bus.publisher(self.bus.keys.health(self.name)) as publisher:
@@ -109,6 +127,8 @@ class ServiceRuntime:
         self._install_signals()
         try:
             self.bus = self._given_bus or self._stack.enter_context(ZenohBus(self.settings))
+            if self._node is not None:  # the node may use only the keys it declared
+                self.bus = DeclaredBus(self.bus, self._node)  # type: ignore[assignment]
             self._stack.enter_context(self.bus.alive(self.name))
             health = threading.Thread(target=self._health_loop, name=f"{self.name}-health", daemon=True)
             health.start()

@@ -67,7 +67,8 @@ class FollowingSettings(BaseModel):
         description="the tracker core, by name (services.tracker.cores.TRACKERS: eco = ECO-HC)",
     )
     credibility: CredibilitySettings = Field(
-        default_factory=CredibilitySettings, description="PSR / PSR_Aver / depth / PL constants"
+        default_factory=CredibilitySettings, description="PSR / PSR_Aver / depth / PL constants",
+        json_schema_extra={"cli": "flatten"},
     )
     high_confidence_update: bool = Field(
         default=True,

@@ -15,7 +15,7 @@ IMAGE = np.zeros((120, 160, 3), np.uint8)
 
 def test_a_core_registered_by_name_is_the_one_following_runs(monkeypatch: pytest.MonkeyPatch) -> None:
     factory = TrackerFactory([10.0])
-    monkeypatch.setitem(TRACKERS, "scripted", lambda: factory)
+    monkeypatch.setitem(TRACKERS, "scripted", lambda settings: factory)
     following = Following(FollowingSettings(tracker="scripted"))
     following.start(IMAGE, (40.0, 30.0, 20.0, 40.0))
     verdict = following.step(IMAGE, stamp_s=0.1)
@@ -40,3 +40,12 @@ def test_the_default_core_is_eco_hc() -> None:
     make = tracker_factory(DEFAULT_TRACKER)
     first, second = make(), make()
     assert isinstance(first, EcoTracker) and first is not second
+
+
+def test_the_tracker_node_configures_its_core() -> None:
+    from services.tracker.__main__ import TrackerNodeSettings
+    from services.tracker.eco import EcoSettings, EcoTracker
+
+    node = TrackerNodeSettings(eco=EcoSettings(learning_rate=0.02))
+    core = tracker_factory(node.following.tracker, node)()
+    assert isinstance(core, EcoTracker) and core.settings is node.eco
