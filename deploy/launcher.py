@@ -3,17 +3,23 @@
     humanfollow up sim                       # router + the sim profile of deploy/profiles.yaml
     humanfollow up replay --param recording=runs/walk.mcap
     humanfollow up robot --set tracker.log-level=DEBUG --skip monitor
-    humanfollow up sim --transport tls --router-config deploy/zenoh/router-secure.json5
-                       --service-config deploy/zenoh/service-secure.json5   # (one line) TLS + ACL
+    humanfollow up sim --secure DIR          # TLS, one credential per service, the ACL: the
+                                             # bundle of `python -m deploy.secure init --out DIR`
+    humanfollow up robot --secure DIR --bind 0.0.0.0   # other machines may join (only with --secure)
     humanfollow profiles                     # what each profile runs
     humanfollow show sim                     # the exact commands and environment of a profile
 
 ``up`` starts the Zenoh router (``python -m deploy.router``), waits until its port accepts
 connections, then starts the profile's services as ``python -m services.<name> <args>`` with
 ``HF_ZENOH_MODE=client``, ``HF_ZENOH_CONNECT=tcp/127.0.0.1:<port>`` and ``HF_ROBOT_ID`` in
-their environment. Logs are interleaved with a ``[service]`` prefix; a crashed service is
-restarted with back-off; Ctrl-C or SIGTERM stops everything (SIGTERM, then SIGKILL after
-``--grace``). Exit code: 0 after a requested stop or a clean end (a service with
+their environment. With ``--secure DIR`` the router runs ``DIR/router/router.json5`` on a TLS
+endpoint and each service gets its own role's ``DIR/<service>/<service>.json5`` as
+``HF_ZENOH_CONFIG`` (its certificate and password, nobody else's); ``--bind`` beyond loopback
+is refused without it. Logs are interleaved with a ``[service]`` prefix; a crashed service is
+restarted with back-off, and one that hangs (its ``Health`` stops, or its progress stalls
+while its inputs flow: ``shared.watchdog``) is SIGKILLed and restarted at once; Ctrl-C or
+SIGTERM stops everything (SIGTERM, then SIGKILL after ``--grace``). Exit code: 0 after a
+requested stop or a clean end (a service with
 ``ends_launch``), 1 when a service keeps failing or the router does not come up, 2 for a bad
 profile or arguments.
 
@@ -23,6 +29,7 @@ More subcommands register through ``SUBCOMMANDS`` (name -> (add_arguments, run))
 from __future__ import annotations
 
 import argparse
+import contextlib
 import logging
 import shlex
 import signal
@@ -32,9 +39,9 @@ import threading
 from collections.abc import Callable, Sequence
 from pathlib import Path
 from types import FrameType
-from typing import Literal
+from typing import Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, ValidationError
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
 from deploy.profiles import (
     DEFAULT_PROFILES,
@@ -47,12 +54,18 @@ from deploy.profiles import (
     load_profiles,
     resolve,
 )
-from deploy.readiness import wait_until_alive
+from deploy.readiness import health_feed, wait_until_alive
 from deploy.router import DEFAULT_CONFIG as DEFAULT_ROUTER_CONFIG
+from deploy.secure.bundle import router_config_path, service_config_path
+from deploy.secure.roles import CLIENT_ROLES
 from deploy.supervisor import Output, OutputHandler, Supervisor, wait_for_port
 from shared.settings import BusSettings
+from shared.watchdog import Watchdog, WatchdogSettings
 
 LOG = logging.getLogger("launcher")
+
+READINESS_ROLE = "monitor"
+"""In a secure deployment the launcher asks who is alive with the monitor's credential."""
 
 
 class LaunchSettings(BaseModel):
@@ -70,6 +83,9 @@ class LaunchSettings(BaseModel):
     service_config: Path | None = Field(
         None, description="Zenoh json5 file every service applies first (HF_ZENOH_CONFIG)")
     robot_id: str = Field("robot1", description="HF_ROBOT_ID given to every service")
+    connect: str | None = Field(
+        None, description="endpoint of the external router of a profile with router: external "
+                          "(default: tcp/127.0.0.1:<port>)")
     grace_s: float = Field(5.0, gt=0, description="SIGTERM-to-SIGKILL delay when stopping")
     router_timeout_s: float = Field(15.0, gt=0, description="how long to wait for the router port")
     ready_timeout_s: float = Field(
@@ -78,9 +94,48 @@ class LaunchSettings(BaseModel):
     sets: tuple[str, ...] = Field((), description="SERVICE.FLAG=VALUE argument overrides")
     extras: tuple[str, ...] = Field((), description='SERVICE="ARGS" appended arguments')
     skip: tuple[str, ...] = Field((), description="services of the profile not to start")
+    watchdog: bool = Field(True, description="restart services that hang (from their Health)")
+    watchdog_settings: WatchdogSettings = Field(WatchdogSettings(), description="when a service hangs")
+    secure: Path | None = Field(
+        None, description="bundle of `python -m deploy.secure init`: TLS, per-service credentials, ACL")
+
+    @model_validator(mode="after")
+    def _secure_across_machines(self) -> LaunchSettings:
+        if self.bind not in LOOPBACK_BINDS and self.secure is None:
+            raise ValueError(f"--bind {self.bind} lets other machines in: that needs --secure DIR "
+                             f"(TLS and per-service credentials; python -m deploy.secure init --out DIR)")
+        if self.secure is None:
+            return self
+        for needed in (router_config_path(self.secure), service_config_path(self.secure, READINESS_ROLE)):
+            if not needed.is_file():
+                raise ValueError(f"--secure {self.secure}: no {needed} "
+                                 "(make the bundle with python -m deploy.secure init --out DIR)")
+        if f'"humanfollow/{self.robot_id}/' not in router_config_path(self.secure).read_text():
+            raise ValueError(f"--secure {self.secure} is not a bundle of robot {self.robot_id!r} "
+                             "(python -m deploy.secure init --robot-id ...)")
+        return self
+
+    @property
+    def protocol(self) -> str:
+        return "tls" if self.secure is not None else self.transport
+
+    @property
+    def router_file(self) -> Path:
+        return router_config_path(self.secure) if self.secure is not None else self.router_config
+
+    def service_file(self, service: str) -> Path | None:
+        """The Zenoh config a service runs with: its own role's in a secure bundle."""
+        if self.secure is None:
+            return self.service_config
+        path = service_config_path(self.secure, service)
+        if not path.is_file():
+            raise ProfileError(f"--secure {self.secure}: no credential for service {service!r} "
+                               f"({path}); roles: {', '.join(CLIENT_ROLES)}")
+        return path
 
 
 WILDCARD_OR_LOOPBACK = ("0.0.0.0", "::", "127.0.0.1", "localhost")
+LOOPBACK_BINDS = ("127.0.0.1", "::1", "localhost")
 
 
 def router_host(settings: LaunchSettings) -> str:
@@ -88,7 +143,7 @@ def router_host(settings: LaunchSettings) -> str:
     if settings.bind not in WILDCARD_OR_LOOPBACK:
         return settings.bind
     # A TLS certificate names a host, not an address: connect to localhost then.
-    return "localhost" if settings.transport == "tls" else "127.0.0.1"
+    return "localhost" if settings.protocol == "tls" else "127.0.0.1"
 
 
 def port_is_free(host: str, port: int) -> bool:
@@ -102,36 +157,73 @@ def port_is_free(host: str, port: int) -> bool:
     return True
 
 
-def bus_environment(settings: LaunchSettings) -> dict[str, str]:
+def router_endpoint(settings: LaunchSettings) -> str:
+    return f"{settings.protocol}/{router_host(settings)}:{settings.port}"
+
+
+def bus_environment(settings: LaunchSettings, service: str | None = None) -> dict[str, str]:
     """The HF_* variables through which a service finds the router (see shared.settings)."""
-    endpoint = f"{settings.transport}/{router_host(settings)}:{settings.port}"
-    env = {"HF_ZENOH_MODE": "client", "HF_ZENOH_CONNECT": endpoint,
+    env = {"HF_ZENOH_MODE": "client", "HF_ZENOH_CONNECT": settings.connect or router_endpoint(settings),
            "HF_ROBOT_ID": settings.robot_id}
-    if settings.service_config is not None:
-        env["HF_ZENOH_CONFIG"] = str(settings.service_config.resolve())
+    config = settings.service_file(service) if service is not None else settings.service_config
+    if config is not None:
+        env["HF_ZENOH_CONFIG"] = str(config.resolve())
     return env
 
 
 def router_process(settings: LaunchSettings) -> ProcessSpec:
     return ProcessSpec(
         name="router", restart="on-failure",
-        argv=(sys.executable, "-m", "deploy.router", "--config", str(settings.router_config),
-              "--listen", f"{settings.transport}/{settings.bind}:{settings.port}"))
+        argv=(sys.executable, "-m", "deploy.router", "--config", str(settings.router_file),
+              "--listen", f"{settings.protocol}/{settings.bind}:{settings.port}"))
+
+
+def readiness_bus(settings: LaunchSettings) -> BusSettings:
+    """The launcher's own short session (who is alive): the monitor's credential when secure."""
+    config = settings.service_file(READINESS_ROLE) if settings.secure is not None else settings.service_config
+    connect = settings.connect or router_endpoint(settings)
+    return BusSettings(mode="client", robot_id=settings.robot_id, connect=(connect,), zenoh_config=config)
 
 
 def plan(settings: LaunchSettings, profiles: ProfileFile) -> list[ProcessSpec]:
-    """Router first, then the profile's services in order."""
+    """Router first (unless the profile's router is external), then the profile's services in order."""
     profile = customise(get_profile(profiles, settings.profile), sets=settings.sets,
                         extras=settings.extras, skip=settings.skip)
     services = resolve(profile, python=sys.executable, params=settings.params,
                        bus_env=bus_environment(settings))
-    return [router_process(settings), *services]
+    if settings.secure is not None:  # each service with its own credential, nobody else's
+        services = [spec.model_copy(update={"env": {**spec.env, **bus_environment(settings, spec.name)}})
+                    if spec.env.get("HF_ZENOH_CONNECT") else spec for spec in services]
+    return services if profile.router == "external" else [router_process(settings), *services]
+
+
+def _endpoint_address(endpoint: str) -> tuple[str, int]:
+    """``tcp/192.168.1.5:7447`` -> ("192.168.1.5", 7447); ``[::1]`` brackets dropped."""
+    address = endpoint.split("/", 1)[-1].split("#", 1)[0]
+    host, _, port = address.rpartition(":")
+    return host.strip("[]"), int(port)
+
+
+def _wait_external_router(settings: LaunchSettings) -> bool:
+    endpoint = bus_environment(settings)["HF_ZENOH_CONNECT"]
+    host, port = _endpoint_address(endpoint)
+    LOG.info("profile %s: joining the router at %s", settings.profile, endpoint)
+    if wait_for_port(host, port, settings.router_timeout_s):
+        return True
+    LOG.error("no router accepts connections at %s within %.0f s (on a ROS 2 robot: "
+              "ros2 run rmw_zenoh_cpp rmw_zenohd)", endpoint, settings.router_timeout_s)
+    return False
 
 
 def launch(settings: LaunchSettings, processes: Sequence[ProcessSpec], policy: RestartPolicy,
-           stop: threading.Event, output: Output) -> int:
-    """Start the router (first process), wait for its port, start the services, supervise."""
-    supervisor = Supervisor(processes, policy, output, grace_s=settings.grace_s)
+           stop: threading.Event, output: Output, *, own_router: bool = True) -> int:
+    """Start the router (first process) and wait for its port, or wait for the external router's;
+    then start the services and supervise."""
+    watchdog = Watchdog(settings.watchdog_settings) if settings.watchdog else None
+    supervisor = Supervisor(processes, policy, output, grace_s=settings.grace_s, watchdog=watchdog)
+    if not own_router:
+        return _start_services(settings, supervisor, supervisor.children, stop, watchdog) \
+            if _wait_external_router(settings) else 1
     router, *services = supervisor.children
     if not port_is_free(settings.bind, settings.port):
         LOG.error("port %d is already in use on %s: another router? choose one with --port",
@@ -146,20 +238,24 @@ def launch(settings: LaunchSettings, processes: Sequence[ProcessSpec], policy: R
                   settings.port, settings.router_timeout_s)
         supervisor.stop_all()
         return 1
-    for child in services:
-        if stop.is_set():
-            break
-        if child.spec.ends_launch:
-            others = [c.spec.name for c in services if c is not child and c.process is not None]
-            bus = BusSettings(mode="client", robot_id=settings.robot_id,
-                              connect=(bus_environment(settings)["HF_ZENOH_CONNECT"],),
-                              zenoh_config=settings.service_config)
-            if wait_until_alive(bus, others, settings.ready_timeout_s, stop):
-                LOG.info("%s are up: starting %s", ", ".join(others), child.spec.name)
-        if not supervisor.start(child):
-            supervisor.stop_all()
-            return 1
-    return supervisor.run(stop)
+    return _start_services(settings, supervisor, services, stop, watchdog)
+
+
+def _start_services(settings: LaunchSettings, supervisor: Supervisor, services: Sequence[Any],
+                    stop: threading.Event, watchdog: Watchdog | None) -> int:
+    bus = readiness_bus(settings)
+    with health_feed(bus, watchdog) if watchdog is not None else contextlib.nullcontext():
+        for child in services:
+            if stop.is_set():
+                break
+            if child.spec.ends_launch:
+                others = [c.spec.name for c in services if c is not child and c.process is not None]
+                if wait_until_alive(bus, others, settings.ready_timeout_s, stop):
+                    LOG.info("%s are up: starting %s", ", ".join(others), child.spec.name)
+            if not supervisor.start(child):
+                supervisor.stop_all()
+                return 1
+        return supervisor.run(stop)
 
 
 def _install_stop_handlers(stop: threading.Event) -> None:
@@ -182,7 +278,9 @@ def _add_up_arguments(parser: argparse.ArgumentParser) -> None:
     _add_profiles_file(parser)
     parser.add_argument("--port", type=int, default=7447, help="router TCP port (default 7447)")
     parser.add_argument("--bind", default="127.0.0.1",
-                        help="router listen address (default 127.0.0.1; 0.0.0.0 for other hosts)")
+                        help="router listen address (default 127.0.0.1; 0.0.0.0 for other hosts, with --secure)")
+    parser.add_argument("--secure", type=Path, default=None, metavar="DIR",
+                        help="TLS + per-service credentials + ACL from `python -m deploy.secure init --out DIR`")
     parser.add_argument("--router-config", type=Path, default=DEFAULT_ROUTER_CONFIG, metavar="FILE",
                         help="Zenoh json5 file of the router (TLS, auth, ACL)")
     parser.add_argument("--transport", choices=["tcp", "tls"], default="tcp",
@@ -190,6 +288,9 @@ def _add_up_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--service-config", type=Path, default=None, metavar="FILE",
                         help="Zenoh json5 file for every service (HF_ZENOH_CONFIG)")
     parser.add_argument("--robot-id", default="robot1", help="robot namespace (HF_ROBOT_ID)")
+    parser.add_argument("--connect", default=None, metavar="ENDPOINT",
+                        help="the router of a profile with router: external, e.g. the robot's rmw_zenohd "
+                             "(default tcp/127.0.0.1:<port>)")
     parser.add_argument("--grace", type=float, default=5.0, metavar="SECONDS",
                         help="SIGTERM-to-SIGKILL delay on stop (default 5)")
     parser.add_argument("--param", action="append", default=[], metavar="NAME=VALUE",
@@ -200,15 +301,24 @@ def _add_up_arguments(parser: argparse.ArgumentParser) -> None:
                         help="append arguments to a service's command")
     parser.add_argument("--skip", action="append", default=[], metavar="SERVICE",
                         help="do not start this service of the profile")
+    dog = WatchdogSettings()
+    parser.add_argument("--no-watchdog", dest="watchdog", action="store_false",
+                        help="restart services only when they exit, not when they hang")
+    parser.add_argument("--health-timeout", type=float, default=dog.health_timeout_s, metavar="SECONDS",
+                        help="no Health this long: the service hangs (default %(default)s)")
+    parser.add_argument("--stall-after", type=float, default=dog.stall_s, metavar="SECONDS",
+                        help="progress stuck this long while inputs arrive: the service hangs "
+                             "(default %(default)s)")
 
 
 def settings_from_args(args: argparse.Namespace) -> LaunchSettings:
     return LaunchSettings(
         profile=args.profile, profiles_file=args.profiles, port=args.port, bind=args.bind,
         router_config=args.router_config, transport=args.transport,
-        service_config=args.service_config, robot_id=args.robot_id, grace_s=args.grace,
+        service_config=args.service_config, robot_id=args.robot_id, connect=args.connect, grace_s=args.grace,
         params=tuple(args.param), sets=tuple(args.sets), extras=tuple(args.extra),
-        skip=tuple(args.skip))
+        skip=tuple(args.skip), watchdog=args.watchdog, secure=args.secure,
+        watchdog_settings=WatchdogSettings(health_timeout_s=args.health_timeout, stall_s=args.stall_after))
 
 
 def _run_up(args: argparse.Namespace, output: Output) -> int:
@@ -217,7 +327,8 @@ def _run_up(args: argparse.Namespace, output: Output) -> int:
     processes = plan(settings, profiles)  # every error of the request surfaces before any start
     stop = threading.Event()
     _install_stop_handlers(stop)
-    return launch(settings, processes, profiles.restart, stop, output)
+    own_router = get_profile(profiles, settings.profile).router == "own"
+    return launch(settings, processes, profiles.restart, stop, output, own_router=own_router)
 
 
 def _run_show(args: argparse.Namespace, output: Output) -> int:

@@ -137,6 +137,9 @@ class Queue(_Subscription, Generic[M]):
         super().__init__(decoder)
         self._items: collections.deque[M] = collections.deque()
         self._maxsize = maxsize
+        self.last_arrival_s = -float("inf")
+        """Host monotonic time the newest valid message arrived (stamped on the transport's thread,
+        so a reader that was blocked still knows how old what it finds is)."""
 
     def offer(self, key: str, payload: bytes) -> None:
         message = self._decoder(key, payload)
@@ -144,6 +147,7 @@ class Queue(_Subscription, Generic[M]):
             return
         with self._cond:
             self.received += 1
+            self.last_arrival_s = time.monotonic()
             if len(self._items) >= self._maxsize:
                 self._items.popleft()
                 self.dropped += 1
@@ -204,9 +208,19 @@ class Subscriptions:
 
     rejects: RejectLog
     max_message_bytes: int
+    delivered: int = 0
+    """Payloads that reached any subscription of this bus (counted on the transport's thread):
+    the ``inputs`` of ``Health``, which still advance while the service's own loop is stuck."""
 
     def _raw_subscriber(self, key_expr: str, offer: Callable[[str, bytes], None]) -> Closer:
         raise NotImplementedError
+
+    def _counted(self, offer: Callable[[str, bytes], None]) -> Callable[[str, bytes], None]:
+        def count_and_offer(key: str, payload: bytes) -> None:
+            self.delivered += 1
+            offer(key, payload)
+
+        return count_and_offer
 
     @property
     def rejected(self) -> int:
@@ -219,13 +233,13 @@ class Subscriptions:
     def latest(self, topic: Topic[M]) -> Latest[M]:
         """Latest-only subscription (for frames): never hands out a stale message."""
         latest = Latest(self._decoder(topic))
-        latest.on_close = self._raw_subscriber(topic.key, latest.offer).close
+        latest.on_close = self._raw_subscriber(topic.key, self._counted(latest.offer)).close
         return latest
 
     def queue(self, topic: Topic[M], maxsize: int = 256) -> Queue[M]:
         """FIFO subscription (for events)."""
         queue = Queue(self._decoder(topic), maxsize)
-        queue.on_close = self._raw_subscriber(topic.key, queue.offer).close
+        queue.on_close = self._raw_subscriber(topic.key, self._counted(queue.offer)).close
         return queue
 
     def subscribe(self, topic: Topic[M], callback: Callable[[M], None]) -> Closer:
@@ -237,7 +251,7 @@ class Subscriptions:
             if message is not None:
                 callback(message)
 
-        return self._raw_subscriber(topic.key, offer)
+        return self._raw_subscriber(topic.key, self._counted(offer))
 
     def subscribe_raw(self, key_expr: str, callback: Callable[[str, bytes, str | None], None]) -> Closer:
         """``callback(key, payload, type)`` for every payload; ``type`` is None if undecodable."""
@@ -250,4 +264,4 @@ class Subscriptions:
                 kind = None
             callback(key, payload, kind)
 
-        return self._raw_subscriber(key_expr, offer)
+        return self._raw_subscriber(key_expr, self._counted(offer))

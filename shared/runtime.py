@@ -18,7 +18,8 @@ import signal
 import sys
 import threading
 import time
-from contextlib import ExitStack
+from collections.abc import Iterator
+from contextlib import ExitStack, contextmanager
 from dataclasses import dataclass, field
 from types import FrameType
 from typing import Any, Literal
@@ -34,13 +35,18 @@ log = logging.getLogger("humanfollow.runtime")
 GIL_SWITCH_INTERVAL_S = 0.001
 """Zenoh callbacks wait for the GIL; a busy compute loop would delay them by the default 5 ms."""
 
+HEALTH_PERIOD_S = 0.25
+"""Seconds between two ``Health`` of a service: a watchdog (``shared.watchdog``) that allows a few
+missing ones still finds a hung service well within two seconds."""
+
 HealthState = Literal["starting", "running", "degraded", "stopping"]
 
 
 @dataclass
 class Counters:
-    """Frame counters reported in ``Health``; the service loop increments them.
+    """Frame counters reported in ``Health``; the service loop (and only it) advances them.
 
+    ``progress`` counts loop turns whose work is none of the frame counters (see ``tick``).
     ``rejected_kinds`` splits ``rejected`` by the kind of fault (``shared.plausibility``), so a
     monitor can tell a flood of tiny boxes from a stale stream; ``Health.detail`` lists it.
     """
@@ -49,7 +55,35 @@ class Counters:
     frames_out: int = 0
     dropped: int = 0
     rejected: int = 0
+    progress: int = 0
     rejected_kinds: collections.Counter[str] = field(default_factory=collections.Counter)
+
+    @property
+    def work(self) -> int:
+        """Everything the loop has done: the ``progress`` of ``Health``."""
+        return self.frames_in + self.frames_out + self.dropped + self.rejected + self.progress
+
+
+class StopFlag(threading.Event):
+    """``rt.stopping``. Every service loop checks it once per turn on the main thread, so those
+    checks count as progress: a loop that waits for input with a timeout still shows it turns,
+    a hung one (deadlock, endless computation, blocked call) does not. Checks from other threads
+    (the health thread, bus callbacks) do not count."""
+
+    def __init__(self) -> None:
+        super().__init__()
+        self.turns = 0
+        self._main = threading.main_thread()
+
+    def is_set(self) -> bool:
+        if threading.current_thread() is self._main:
+            self.turns += 1
+        return super().is_set()
+
+    def wait(self, timeout: float | None = None) -> bool:
+        if threading.current_thread() is self._main:
+            self.turns += 1
+        return super().wait(timeout)
 
 
 def rejection_summary(counters: Counters, undecodable: int = 0) -> str:
@@ -62,11 +96,13 @@ def rejection_summary(counters: Counters, undecodable: int = 0) -> str:
 
 class ServiceRuntime:
     def __init__(self, name: str, settings: BusSettings, *, bus: ZenohBus | MemoryBus | None = None,
-                 health_period: float = 1.0, handle_signals: bool = True, node: Node[Any] | None = None) -> None:
+                 health_period: float = HEALTH_PERIOD_S, handle_signals: bool = True,
+                 node: Node[Any] | None = None) -> None:
         self.name = name
         self.settings = settings
         self.counters = Counters()
-        self.stopping = threading.Event()
+        self.stopping = StopFlag()
+        self._allowance_s = 0.0
         self._given_bus = bus
         self._health_period = health_period
         self._handle_signals = handle_signals
@@ -86,6 +122,22 @@ class ServiceRuntime:
         if (state, detail) != (self._state, self._detail):
             log.info("%s: %s%s", self.name, state, f" ({detail})" if detail else "")
         self._state, self._detail = state, detail
+
+    def tick(self) -> None:
+        """Count one turn of a loop whose work the frame counters do not show (the watchdog's
+        sign that the loop still runs)."""
+        self.counters.progress += 1
+
+    @contextmanager
+    def long_step(self, budget_s: float) -> Iterator[None]:
+        """Tell watchdogs that the loop may show no progress for up to ``budget_s`` (one long,
+        legitimate computation such as a tracker initialisation); longer still counts as hung."""
+        self._allowance_s = budget_s
+        try:
+            yield
+        finally:
+            self._allowance_s = 0.0
+            self.tick()
 
     def sleep(self, seconds: float) -> bool:
         """Wait ``seconds`` unless stopping; True if the service should go on."""
@@ -109,7 +161,9 @@ class ServiceRuntime:
         detail = "; ".join(part for part in (self._detail, summary) if part)
         return Health(stamp_ns=time.time_ns(), seq=self._seq, service=self.name, state=self._state,
                       frames_in=self.counters.frames_in, frames_out=self.counters.frames_out,
-                      dropped=self.counters.dropped, rejected=rejected, detail=detail)
+                      dropped=self.counters.dropped, rejected=rejected, detail=detail,
+                      progress=self.counters.work + self.stopping.turns, inputs=self.bus.delivered,
+                      allowance_s=self._allowance_s)
 
     def _health_loop(self) -> None:
         with self.bus.publisher(self.bus.keys.health(self.name)) as publisher:

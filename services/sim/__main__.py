@@ -15,7 +15,7 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from services.sim.camera_view import CameraSettings
-from services.sim.scenarios import SCENARIOS
+from services.sim.scenarios import ALL_SCENARIOS
 from services.sim.service import SimServiceSettings, Watchers, run
 from services.sim.simulation import SimSettings, Simulation
 from shared.cli import FieldFlag, SettingsError, add_model_arguments, model_from_args
@@ -43,7 +43,7 @@ def _render(argv: list[str]) -> int:
 
     parser = argparse.ArgumentParser(prog="sim render",
                                      description="Render a scenario open-loop into an MCAP file.")
-    parser.add_argument("scenario", choices=sorted(SCENARIOS))
+    parser.add_argument("scenario", choices=sorted(ALL_SCENARIOS))
     parser.add_argument("--out", type=Path, required=True, help="MCAP file to write")
     parser.add_argument("--seed", type=int, default=1)
     parser.add_argument("--duration", type=float, help="sim seconds (default: the scenario's length)")
@@ -62,7 +62,7 @@ def _render(argv: list[str]) -> int:
 def _watch(argv: list[str]) -> int:
     parser = argparse.ArgumentParser(prog="sim watch",
                                      description="Render a scenario open-loop to a contact sheet/video, no bus.")
-    parser.add_argument("scenario", choices=sorted(SCENARIOS))
+    parser.add_argument("scenario", choices=sorted(ALL_SCENARIOS))
     parser.add_argument("--seed", type=int, default=1)
     parser.add_argument("--duration", type=float, help="sim seconds (default: the scenario's length)")
     parser.add_argument("--contact-sheet", type=Path, help="PNG, one tile per second")
@@ -74,7 +74,7 @@ def _watch(argv: list[str]) -> int:
         parser.error("give --contact-sheet and/or --video")
     settings = SimServiceSettings(scenario=args.scenario, seed=args.seed, contact_sheet=args.contact_sheet,
                                   video=args.video, open_loop=True, sim=_camera_settings(args, camera_flags))
-    sim = Simulation(SCENARIOS[args.scenario], args.seed, settings.sim)
+    sim = Simulation(ALL_SCENARIOS[args.scenario], args.seed, settings.sim)
     frames = sim.frame_count if args.duration is None else int(round(args.duration * settings.sim.fps))
     watchers = Watchers(settings)
     try:
@@ -86,14 +86,14 @@ def _watch(argv: list[str]) -> int:
 
 
 def _list(_argv: list[str]) -> int:
-    for name, scenario in SCENARIOS.items():
+    for name, scenario in ALL_SCENARIOS.items():
         print(f"{name:22s} {scenario.duration_s:5.1f} s  {scenario.description}")  # noqa: T201 - CLI output
     return 0
 
 
 def _run(rt: ServiceRuntime, settings: SimServiceSettings) -> None:
-    if settings.scenario not in SCENARIOS:
-        raise SystemExit(f"sim: unknown scenario {settings.scenario!r}; one of {', '.join(sorted(SCENARIOS))}")
+    if settings.scenario not in ALL_SCENARIOS:
+        raise SystemExit(f"sim: unknown scenario {settings.scenario!r}; one of {', '.join(sorted(ALL_SCENARIOS))}")
     run(rt.bus, settings, rt.stopping, rt.counters)
 
 

@@ -1,0 +1,67 @@
+"""``ros2``: bridge humanfollow to a ROS 2 robot over Zenoh (rmw_zenoh or zenoh-bridge-ros2dds).
+
+Out: motion/cmd_vel -> cmd_vel (Twist or TwistStamped), pose/target -> dynamic_pose (PoseStamped)
+and /tf, every Health -> /diagnostics. In: odom (Odometry), a SLAM pose, colour + aligned depth +
+CameraInfo -> camera/frame. Every ROS setting is a flag and an HF_ROS2_* environment variable
+(generated from ``Ros2Settings``, see ``shared.cli``).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import zenoh
+
+from services.ros2.rejects import RejectTally
+from services.ros2.service import Ros2Bridge
+from services.ros2.settings import Ros2Settings
+from services.ros2.wire import RosWire
+from shared.bus import zenoh_config
+from shared.node import Input, Node, run_node
+from shared.runtime import ServiceRuntime
+from shared.settings import BusSettings
+
+
+def ros_session_config(bus: BusSettings, settings: Ros2Settings) -> zenoh.Config:
+    """The ROS side's own session: a client of ``ros_connect`` when given (the robot's router,
+    the humanfollow bus elsewhere), else the bus's mode and endpoints without listening (the bus
+    session already listens on them)."""
+    if settings.ros_connect:
+        return zenoh_config(BusSettings(mode="client", connect=settings.ros_connect))
+    return zenoh_config(bus.model_copy(update={"listen": ()}))
+
+
+def _run(rt: ServiceRuntime, settings: Ros2Settings) -> int:
+    bus_settings = rt.settings
+    rejects = RejectTally()
+    try:
+        session = zenoh.open(ros_session_config(bus_settings, settings))
+    except zenoh.ZError as error:
+        where = settings.ros_connect or bus_settings.connect
+        raise SystemExit(f"ros2: cannot open the ROS side's Zenoh session (connect {list(where)}): {error}") \
+            from None
+    try:
+        with RosWire(session, settings, rejects) as wire:
+            bridge = Ros2Bridge(settings, wire, rt.bus, rejects, rt.counters)
+            bridge.run(rt.stopping, rt.set_state)
+    finally:
+        session.close()
+    return 0
+
+
+NODE = Node(
+    name="ros2", summary="Bridge humanfollow to a ROS 2 robot over Zenoh (rmw_zenoh or zenoh-bridge-ros2dds): "
+                         "cmd_vel, dynamic_pose, /tf, /diagnostics out; odom, SLAM pose, camera in.",
+    settings=Ros2Settings, run=_run,
+    inputs=(Input("cmd_vel", "callback"), Input("target_pose", "callback", optional=True),
+            Input("all_health", "callback")),
+    outputs=("frames", "odometry", "slam_pose"),
+)
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    return run_node(NODE, argv)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
