@@ -276,3 +276,9 @@ AnyMessage = Annotated[
     | VelocityCommand | Health | GroundTruth,
     Field(discriminator="type"),
 ]
+
+
+def message_type(message: Message) -> str:
+    """The ``type`` literal of a concrete message (``Message`` itself declares none: each subclass's
+    ``type`` is a one-value Literal, so its default is its value)."""
+    return str(type(message).model_fields["type"].default)
