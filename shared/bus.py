@@ -17,13 +17,13 @@ import logging
 import threading
 import time
 from collections.abc import Callable
-from typing import Generic, TypeVar
+from typing import Any, Generic, TypeVar
 
 import zenoh
 
 from shared.arrays import carries_arrays
 from shared.codec import DecodeError, decode, encode
-from shared.delivery import Closer, RejectLog, Subscriptions, guarded
+from shared.delivery import Closer, RejectLog, Subscriptions, TypedPublisher, guarded
 from shared.endpoints import EXPOSURE_HINT, LOOPBACK_LISTEN, exposure_problems
 from shared.keys import Keys, Service, Topic
 from shared.schemas import Message
@@ -51,7 +51,7 @@ class ExposedError(BusError):
     """The session would listen beyond loopback without TLS, passwords and access control."""
 
 
-def _get(config: zenoh.Config, path: str) -> object:
+def _get(config: zenoh.Config, path: str) -> Any:  # JSON: untyped
     return json.loads(config.get_json(path))
 
 
@@ -140,7 +140,8 @@ class Publisher(Generic[M]):
     def wait_for_subscribers(self, timeout: float) -> bool:
         """Block until a subscriber matches (so a first message is not lost), up to ``timeout``."""
         deadline = time.monotonic() + timeout
-        while not self._publisher.matching_status.matching:
+        # zenoh 1.10's stub types matching_status as bool; at run time it is a MatchingStatus
+        while not self._publisher.matching_status.matching:  # type: ignore[attr-defined]
             if time.monotonic() >= deadline:
                 return False
             time.sleep(0.005)
@@ -167,6 +168,7 @@ class ZenohBus(Subscriptions):
         self.settings = settings
         self.keys = Keys(settings.robot_id)
         self.rejects = RejectLog()
+        self.max_message_bytes = settings.max_message_bytes
         config = zenoh_config(settings)
         self.mode = json.loads(config.get_json("mode"))
         self.shm = ShmPayloads(shm_pool_bytes > 0 and shm_enabled(config), shm_pool_bytes)
@@ -178,13 +180,9 @@ class ZenohBus(Subscriptions):
         self._closed = threading.Event()
         self.last_put = float("-inf")
 
-    @property
-    def max_message_bytes(self) -> int:
-        return self.settings.max_message_bytes
-
     # --- publish / subscribe -----------------------------------------------------------------
     def publisher(self, topic: Topic[M], *, compress: bool = False,
-                  reliable: bool | None = None) -> Publisher[M]:
+                  reliable: bool | None = None) -> TypedPublisher[M]:
         return Publisher(self, topic, compress, reliable)
 
     def _raw_subscriber(self, key_expr: str, offer: Callable[[str, bytes], None]) -> Closer:
@@ -222,11 +220,12 @@ class ZenohBus(Subscriptions):
         replies = self._session.get(service.key, payload=encode(request), timeout=timeout)
         errors = []
         for reply in replies:
-            if reply.ok is None:
-                errors.append(reply.err.payload.to_bytes().decode(errors="replace"))
+            ok, err = reply.ok, reply.err
+            if ok is None:
+                errors.append("empty reply" if err is None else err.payload.to_bytes().decode(errors="replace"))
                 continue
             try:
-                return decode(reply.ok.payload.to_bytes(), service.reply)
+                return decode(ok.payload.to_bytes(), service.reply)
             except DecodeError as error:
                 errors.append(str(error))
         raise BusError(f"no valid reply from {service.key} within {timeout} s"

@@ -29,12 +29,14 @@ import typing
 from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Literal, Union
+from typing import Any, Literal, TypeVar, Union
 
 import annotated_types
 from pydantic import BaseModel, ValidationError
 from pydantic.fields import FieldInfo
 from pydantic_core import PydanticUndefined
+
+B = TypeVar("B", bound=BaseModel)
 
 _BOUNDS = ((annotated_types.Gt, "gt", ">"), (annotated_types.Ge, "ge", ">="),
            (annotated_types.Lt, "lt", "<"), (annotated_types.Le, "le", "<="))
@@ -188,8 +190,8 @@ def _from_text(kind: str, text: str) -> object:
     return text
 
 
-def model_from_args(model: type[BaseModel], flags: list[FieldFlag], args: argparse.Namespace,
-                    env: Mapping[str, str] | None = None, **given: object) -> Any:
+def model_from_args(model: type[B], flags: list[FieldFlag], args: argparse.Namespace,
+                    env: Mapping[str, str] | None = None, **given: object) -> B:
     """The settings: flag, else environment variable, else the model's default.
 
     ``given`` sets top-level fields that code provides (e.g. from another flag group).

@@ -191,10 +191,15 @@ def settings_of(node: Node[S], argv: Sequence[str], env: Mapping[str, str] | Non
     parser, flags = node.parser()
     args = parser.parse_args(list(argv))
     try:
-        return model_from_args(node.settings, flags, args, env)  # type: ignore[no-any-return]
+        return model_from_args(node.settings, flags, args, env)
     except SettingsError as error:
         parser.error(str(error))
         raise  # parser.error exits; this keeps type checkers content
+
+
+def _relay(source: threading.Event, target: threading.Event) -> None:
+    source.wait()
+    target.set()
 
 
 def run_node(node: Node[S], argv: Sequence[str] | None = None, *, env: Mapping[str, str] | None = None,
@@ -218,7 +223,7 @@ def run_node(node: Node[S], argv: Sequence[str] | None = None, *, env: Mapping[s
     name = str(getattr(settings, node.instance_name)) if node.instance_name else node.name
     with ServiceRuntime(name, bus_settings, bus=bus, node=node) as runtime:
         if stop is not None:
-            threading.Thread(target=lambda: (stop.wait(), runtime.stopping.set()), daemon=True).start()
+            threading.Thread(target=_relay, args=(stop, runtime.stopping), daemon=True).start()
         code = node.run(runtime, settings)
     logging.getLogger("humanfollow.node").debug("%s: exit %s", node.name, code)
     return 0 if code is None else int(code)

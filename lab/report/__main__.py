@@ -14,7 +14,7 @@ from pathlib import Path
 
 from lab.report.build import build_report
 from lab.report.loading import UnusableRecording, check_usable
-from lab.report.metrics import MetricSettings
+from lab.report.metrics import Metrics, MetricSettings
 from lab.report.table import markdown_table
 from services.pose.routemap import MapOutline
 from shared.camera_args import add_camera_arguments, camera_from_args
@@ -57,7 +57,7 @@ def main(argv: list[str] | None = None) -> int:
     from services.pose.mapfile import load_outline
 
     fixed_outline = load_outline(args.map) if args.map else None
-    results = {}
+    results: dict[str, Metrics] = {}
     for recording in args.recordings:
         try:
             check_usable(recording)

@@ -135,7 +135,10 @@ def command(index: int) -> VelocityCommand:
 
 def bench_commands(bus: ZenohBus, direct: ZenohBus, robot: RobotSide, count: int, rate: float) -> tuple[list, list]:
     direct_times: dict[int, float] = {}
-    sub = direct.subscribe(direct.keys.cmd_vel, lambda c: direct_times.setdefault(c.seq, time.monotonic()))
+    def on_direct(command: VelocityCommand) -> None:
+        direct_times.setdefault(command.seq, time.monotonic())
+
+    sub = direct.subscribe(direct.keys.cmd_vel, on_direct)
     through, straight = [], []
     with bus.publisher(bus.keys.cmd_vel) as out, sub:
         deadline = time.monotonic() + 60.0
@@ -185,7 +188,8 @@ def bench_frames(bus: ZenohBus, robot: RobotSide, count: int, rate: float) -> tu
     ros_consumer = robot.session.declare_subscriber(robot._key(s.colour_topic, cdr.IMAGE, subscribe=True), on_image)
     with bus.subscribe_raw(bus.keys.frames.key, on_frame):
         deadline = time.monotonic() + 10.0
-        while not colour_pub.matching_status.matching and time.monotonic() < deadline:
+        # zenoh 1.10's stub types matching_status as bool; at run time it is a MatchingStatus
+        while not colour_pub.matching_status.matching and time.monotonic() < deadline:  # type: ignore[attr-defined]
             time.sleep(0.01)
         time.sleep(0.5)
         sent: dict[int, float] = {}

@@ -93,7 +93,7 @@ def eco_settings(overrides: list[str], threads: int) -> EcoSettings:
             values[field] = json.loads(text)
         except json.JSONDecodeError:
             values[field] = text
-    return EcoSettings(**values, num_threads=threads)
+    return EcoSettings.model_validate({**values, "num_threads": threads})
 
 
 def tracker_slug(tracker: str) -> str:

@@ -60,8 +60,9 @@ def chromium(profile: str):  # type: ignore[no-untyped-def]
 
 def foxglove_client(port: int, stop: threading.Event, counts: dict[str, int]) -> None:
     from websockets.sync.client import connect
+    from websockets.typing import Subprotocol
 
-    with connect(f"ws://127.0.0.1:{port}", subprotocols=["foxglove.sdk.v1"], open_timeout=5) as ws:
+    with connect(f"ws://127.0.0.1:{port}", subprotocols=[Subprotocol("foxglove.sdk.v1")], open_timeout=5) as ws:
         subscribed: set[int] = set()
         while not stop.is_set():
             try:

@@ -16,10 +16,10 @@ from pathlib import Path
 
 import cv2
 
+from services.reid.backends import face_pipeline
 from services.reid.core import ReidCore
-from services.reid.faces import FaceModels
 from services.reid.gallery import Gallery, GalleryError, load_gallery, save_gallery
-from services.reid.models import ModelFileError, locate_models
+from services.reid.models import ModelFileError
 from services.reid.service import ReidService
 from services.reid.settings import ReidSettings
 from shared.cli import add_model_arguments, model_from_args
@@ -57,14 +57,14 @@ def _gallery_tool(direction: str) -> ToolMain:
         settings = model_from_args(ReidSettings, flags, args)
         configure_logging("INFO", "reid")
         try:
-            files = locate_models(settings.model_dir)
+            models = face_pipeline(settings)  # its recognizer_sha256 checks the gallery
         except ModelFileError as error:
             log.error("%s", error)
             return 2
         source, target = ((settings.gallery_path, args.file) if direction == "export"
                           else (args.file, settings.gallery_path))
         try:
-            gallery = load_gallery(source, files.recognizer_sha256)
+            gallery = load_gallery(source, models.recognizer_sha256)
             save_gallery(gallery, target)
         except (GalleryError, OSError) as error:
             log.error("gallery %s -> %s failed: %s", source, target, error)
@@ -76,17 +76,15 @@ def _gallery_tool(direction: str) -> ToolMain:
 
 
 def _run(rt: ServiceRuntime, settings: ReidSettings) -> int:
+    if settings.opencv_threads is not None:
+        cv2.setNumThreads(settings.opencv_threads)
     try:
-        files = locate_models(settings.model_dir)
+        models = face_pipeline(settings)  # the pipeline settings.face_models names
     except ModelFileError as error:
         log.error("%s", error)
         return 2
-    if settings.opencv_threads is not None:
-        cv2.setNumThreads(settings.opencv_threads)
-    models = FaceModels(files, settings.detector_score, settings.detector_nms,
-                        settings.detector_top_k)
     models.warm_up()
-    core = ReidCore(settings, models, load_stored_gallery(settings, files.recognizer_sha256))
+    core = ReidCore(settings, models, load_stored_gallery(settings, models.recognizer_sha256))
     with ReidService(rt, core, settings) as service:
         service.run()
     return 0

@@ -9,9 +9,11 @@ from __future__ import annotations
 
 import struct
 from functools import cache
+from typing import Any
 
 from rosbags.serde import SerdeError
 from rosbags.typesys import Stores, get_typestore
+from rosbags.typesys.store import Typestore
 
 from services.ros2.names import type_hash
 from services.ros2.settings import Distro
@@ -35,7 +37,7 @@ class CdrError(ValueError):
 
 
 @cache
-def typestore(distro: Distro):  # noqa: ANN201 - rosbags.typesys.store.Typestore
+def typestore(distro: Distro) -> Typestore:
     """The message definitions of ``distro`` (cached: building one takes ~100 ms)."""
     return get_typestore(_STORES[distro])
 
@@ -50,13 +52,16 @@ def serialize(msg: object, msgtype: str, distro: Distro = "jazzy") -> bytes:
     return bytes(typestore(distro).serialize_cdr(msg, msgtype))
 
 
-def deserialize(payload: bytes, msgtype: str, distro: Distro = "jazzy") -> object:
-    """The message, or ``CdrError`` for anything rosbags cannot read as ``msgtype``."""
+def deserialize(payload: bytes, msgtype: str, distro: Distro = "jazzy") -> Any:
+    """The message, or ``CdrError`` for anything rosbags cannot read as ``msgtype``.
+
+    Typed ``Any``: rosbags generates the message classes at run time."""
     try:
         return typestore(distro).deserialize_cdr(payload, msgtype)
     except (SerdeError, struct.error, ValueError, IndexError, UnicodeDecodeError, OverflowError) as error:
         raise CdrError(f"not a {msgtype}: {error}") from None
 
 
-def types(distro: Distro = "jazzy"):  # noqa: ANN201 - the typestore's generated classes by name
+def types(distro: Distro = "jazzy") -> dict[str, Any]:
+    """The typestore's message classes by name (generated at run time: typed ``Any``)."""
     return typestore(distro).types

@@ -10,6 +10,7 @@ the 6x6 covariance). Inputs that are not finite, or whose quaternion is not a ro
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numpy as np
 
@@ -25,23 +26,23 @@ LEVELS = {"starting": 0, "running": 0, "degraded": 1, "stopping": 1}
 """diagnostic_msgs/DiagnosticStatus level of a Health state (OK = 0, WARN = 1)."""
 
 
-def stamp_of(ns: int, distro: Distro = "jazzy"):  # noqa: ANN201 - builtin_interfaces/msg/Time
+def stamp_of(ns: int, distro: Distro = "jazzy") -> Any:  # builtin_interfaces/msg/Time
     return cdr.types(distro)["builtin_interfaces/msg/Time"](sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
 
 
-def ns_of(stamp: object) -> int:
-    return int(stamp.sec) * 1_000_000_000 + int(stamp.nanosec)  # type: ignore[attr-defined]
+def ns_of(stamp: Any) -> int:
+    return int(stamp.sec) * 1_000_000_000 + int(stamp.nanosec)
 
 
-def header(ns: int, frame_id: str, distro: Distro = "jazzy"):  # noqa: ANN201 - std_msgs/msg/Header
+def header(ns: int, frame_id: str, distro: Distro = "jazzy") -> Any:  # std_msgs/msg/Header
     return cdr.types(distro)["std_msgs/msg/Header"](stamp=stamp_of(ns, distro), frame_id=frame_id)
 
 
-def _vector(x: float, y: float, z: float, distro: Distro):  # noqa: ANN202
+def _vector(x: float, y: float, z: float, distro: Distro) -> Any:  # geometry_msgs/msg/Vector3
     return cdr.types(distro)["geometry_msgs/msg/Vector3"](x=x, y=y, z=z)
 
 
-def _yaw_quaternion(yaw: float, distro: Distro):  # noqa: ANN202
+def _yaw_quaternion(yaw: float, distro: Distro) -> Any:  # geometry_msgs/msg/Quaternion
     return cdr.types(distro)["geometry_msgs/msg/Quaternion"](x=0.0, y=0.0, z=math.sin(yaw / 2), w=math.cos(yaw / 2))
 
 

@@ -31,8 +31,8 @@ from services.ros2.settings import Ros2Settings
 from services.ros2.wire import RosWire
 from shared.bus import LINGER_S, ZenohBus
 from shared.membus import MemoryBus
-from shared.runtime import Counters
-from shared.schemas import Health, RobotPose, TargetPose, VelocityCommand
+from shared.runtime import Counters, HealthState
+from shared.schemas import Health, RGBDFrame, RobotPose, TargetPose, VelocityCommand
 
 log = logging.getLogger("humanfollow.ros2")
 
@@ -135,7 +135,7 @@ class Ros2Bridge:
                 self.counters.frames_out += 1
         return handle
 
-    def _camera(self, kind: str, publish: Callable[[object], None]) -> Callable[[object], None]:
+    def _camera(self, kind: str, publish: Callable[[RGBDFrame], None]) -> Callable[[object], None]:
         def handle(msg: object) -> None:
             with self._lock:
                 if kind == "info":
@@ -150,7 +150,7 @@ class Ros2Bridge:
         return handle
 
     # --- the loop ----------------------------------------------------------------------------
-    def run(self, stopping: threading.Event, on_state: Callable[[str, str], None] | None = None) -> None:
+    def run(self, stopping: threading.Event, on_state: Callable[[HealthState, str], None] | None = None) -> None:
         """Bridge until ``stopping``; ``on_state(state, detail)`` reports motion's silence and rejects."""
         s, keys, bus = self.settings, self.bus.keys, self.bus
         colour_type = cdr.COMPRESSED_IMAGE if s.colour_compressed else cdr.IMAGE

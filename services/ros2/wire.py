@@ -45,7 +45,8 @@ class RosPublisher:
 
     def wait_for_subscribers(self, timeout: float) -> bool:
         deadline = time.monotonic() + timeout
-        while not self._publisher.matching_status.matching:
+        # zenoh 1.10's stub types matching_status as bool; at run time it is a MatchingStatus
+        while not self._publisher.matching_status.matching:  # type: ignore[attr-defined]
             if time.monotonic() >= deadline:
                 return False
             time.sleep(0.005)

@@ -9,6 +9,7 @@ from collections.abc import Sequence
 
 from pydantic import BaseModel, ConfigDict, Field
 
+from services.tracker.cores import tracker_factory
 from services.tracker.eco.settings import EcoSettings
 from services.tracker.following import Following, FollowingSettings
 from services.tracker.service import AdapterSettings, run
@@ -29,9 +30,8 @@ class TrackerNodeSettings(BaseModel):
 
 
 def _run(rt: ServiceRuntime, settings: TrackerNodeSettings) -> None:
-    from services.tracker.eco import EcoTracker  # heavy (tables, FFT plans): after the settings
-
-    following = Following(settings.following, lambda: EcoTracker(settings.eco))
+    # the core settings.following.tracker names, configured from its part of settings (eco)
+    following = Following(settings.following, tracker_factory(settings.following.tracker, settings))
     run(rt, following, settings.adapter)
 
 

@@ -52,11 +52,11 @@ def run_viewer(bus: ZenohBus | MemoryBus, settings: ViewerSettings, stopping: th
                         jpeg_quality=settings.jpeg_quality)
     keys = bus.keys
     with ExitStack() as stack:
+        page: PageServer | None = None
         try:
-            page: PageServer | None = PageServer(state, settings.host, settings.http_port)
+            page = PageServer(state, settings.host, settings.http_port)
         except OSError as error:  # a port in use must not crash-loop the launch the viewer is part of
             log.error("viewer: no page: cannot listen on %s:%d (%s)", settings.host, settings.http_port, error)
-            page = None
         else:
             stack.callback(page.close)
         live = None

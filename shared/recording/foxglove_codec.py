@@ -30,7 +30,7 @@ from foxglove.messages import CameraCalibration, CompressedImage, RawImage, Time
 
 from shared.arrays import ArraySpec
 from shared.codec import MESSAGE_TYPES, DecodeError
-from shared.schemas import CameraIntrinsics, Message, RGBDFrame
+from shared.schemas import CameraIntrinsics, Message, RGBDFrame, message_type
 
 ColorFormat = Literal["jpeg", "rgb8"]
 DepthFormat = Literal["png", "16UC1"]
@@ -175,7 +175,7 @@ def message_items(key: str, message: Message, log_time_ns: int, color: ColorForm
                   quality: int = 75, depth: DepthFormat = "16UC1") -> list[Item]:
     """The items that record ``message`` (published on ``key``) exactly, colour aside."""
     if not isinstance(message, RGBDFrame):
-        return [Item(key, message.type, to_json(message), log_time_ns)]
+        return [Item(key, message_type(message), to_json(message), log_time_ns)]
     meta = json.loads(to_json(message, exclude=_ARRAY_FIELDS))
     meta["has_depth"] = message.depth is not None
     items = [Item(key, FRAME_TYPE, json.dumps(meta, separators=(",", ":")).encode(), log_time_ns),

@@ -37,7 +37,7 @@ from shared.codec import MESSAGE_TYPES, DecodeError, decode
 from shared.recording import foxglove_codec as fx
 from shared.recording.foxglove_view import FoxgloveView
 from shared.recording.mcapread import MAGIC, RAW_ENCODING, Damage, RecordedMessage, RecordingReader
-from shared.schemas import Message
+from shared.schemas import Message, message_type
 
 __all__ = ["MAGIC", "MESSAGE_ENCODING", "Damage", "RecordedMessage", "RecordingReader", "RecordingWriter",
            "WriterSettings", "rotated_path"]
@@ -259,7 +259,7 @@ class RecordingWriter:
         else:
             from shared.codec import encode
 
-            self.write(key, encode(message), message.type, log_time_ns, message.stamp_ns)
+            self.write(key, encode(message), message_type(message), log_time_ns, message.stamp_ns)
 
     def tick(self) -> None:
         """Flush the open chunk to the OS when it is older than ``flush_interval_s``."""
