@@ -200,6 +200,7 @@ def test_the_page_redraws_at_10_hz_or_more(browser) -> None:
             seconds = time.monotonic() - start
             rates = ((after["states"] - before["states"]) / seconds, (after["frames"] - before["frames"]) / seconds)
             best = max(best, rates)
+        print(f"page: {best[0]:.1f} states/s, {best[1]:.1f} camera frames/s (load {os.getloadavg()[0]:.1f})")
         assert best[0] >= 10 and best[1] >= 10, f"states {best[0]:.1f}/s, camera frames {best[1]:.1f}/s"
     finally:
         stopping.set()
