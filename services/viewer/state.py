@@ -71,7 +71,10 @@ class ViewerState:
     def on_robot_pose(self, pose: RobotPose) -> None:
         """The robot's route from SLAM (or the simulator's truth); from odometry only without them."""
         if pose.source != "odometry":
-            self._map_poses = True
+            if not getattr(self, "_map_poses", False):
+                self._map_poses = True
+                with self._lock:
+                    self._routes["robot"].clear()  # odometry's frame is not the map's: start again
         elif getattr(self, "_map_poses", False):
             return
         self._add_route_point("robot", pose.x, pose.y)
