@@ -106,9 +106,9 @@ def run(bus: ZenohBus | MemoryBus, settings: SimServiceSettings, stopping: threa
     watchers = Watchers(settings)
     deadman = Deadman(settings.deadman)
     published = 0
-    with base_deadman(bus, sim, deadman) as arrivals, bus.publisher(keys.frames) as frames, \
-            bus.publisher(keys.ground_truth) as truths, bus.publisher(keys.odometry) as odometry, \
-            bus.publisher(keys.slam_pose) as slam, bus.queue(keys.cmd_vel, maxsize=64) as commands, \
+    with bus.queue(keys.cmd_vel, maxsize=64) as commands, base_deadman(bus, sim, deadman, commands) as arrivals, \
+            bus.publisher(keys.frames) as frames, bus.publisher(keys.ground_truth) as truths, \
+            bus.publisher(keys.odometry) as odometry, bus.publisher(keys.slam_pose) as slam, \
             (bus.queue(keys.tracks, maxsize=64) if settings.pacing == "lockstep" else nullcontext()) as tracks:
         # only lockstep reads the tracker's results: an unread queue would overflow every frame
         start = time.monotonic()
@@ -177,22 +177,28 @@ DEADMAN_CHECK_S = 0.02
 
 
 class Arrivals:
-    """When the newest command reached this process (stamped on the bus's thread, so commands
-    that queued while the loop was blocked are known to be old)."""
+    """When the newest command reached the command queue, to within ``DEADMAN_CHECK_S`` (the
+    deadman's thread looks at the queue's count), so that commands that queued while the loop
+    was blocked are known to be old."""
 
-    def __init__(self) -> None:
+    def __init__(self, commands: Queue[VelocityCommand]) -> None:
+        self._commands = commands
+        self._count = 0
         self.newest_s = -float("inf")
 
-    def on_command(self, _command: VelocityCommand) -> None:
-        self.newest_s = time.monotonic()
+    def look(self, now: float) -> None:
+        count = self._commands.received
+        if count != self._count:
+            self._count, self.newest_s = count, now
 
 
 @contextmanager
-def base_deadman(bus: ZenohBus | MemoryBus, sim: Simulation, deadman: Deadman) -> Iterator[Arrivals]:
+def base_deadman(bus: ZenohBus | MemoryBus, sim: Simulation, deadman: Deadman,
+                 commands: Queue[VelocityCommand]) -> Iterator[Arrivals]:
     """Motion's liveliness token feeds the deadman, and a thread of its own stops the base the
     moment it trips, even while the simulation loop is blocked (a put to a stalled router)."""
     done = threading.Event()
-    arrivals = Arrivals()
+    arrivals = Arrivals(commands)
 
     def on_alive(service: str, alive: bool) -> None:
         if service == "motion":
@@ -200,10 +206,12 @@ def base_deadman(bus: ZenohBus | MemoryBus, sim: Simulation, deadman: Deadman) -
 
     def watch() -> None:
         while not done.wait(DEADMAN_CHECK_S):
-            _stop_on_trip(sim, deadman, time.monotonic())
+            now = time.monotonic()
+            arrivals.look(now)
+            _stop_on_trip(sim, deadman, now)
 
     thread = threading.Thread(target=watch, name="sim-deadman", daemon=True)
-    with bus.watch_alive(on_alive), bus.subscribe(bus.keys.cmd_vel, arrivals.on_command):
+    with bus.watch_alive(on_alive):
         thread.start()
         try:
             yield arrivals
@@ -225,7 +233,8 @@ def _stop_on_trip(sim: Simulation, deadman: Deadman, now: float) -> bool:
 def hold_base_on_silence(sim: Simulation, deadman: Deadman, commands_used: int, arrivals: Arrivals) -> None:
     """After the commands of this turn: zero the base while the deadman is engaged."""
     now = time.monotonic()
+    arrivals.look(now)
     if commands_used:
-        deadman.on_command(now, min(now, arrivals.newest_s))
+        deadman.on_command(now, arrivals.newest_s)
     if not _stop_on_trip(sim, deadman, now) and deadman.engaged:
         sim.command(0.0, 0.0)

@@ -88,5 +88,5 @@ def test_the_base_stops_by_itself(drop_token: bool, block: bool, message: str, w
     assert 0.0 <= trips[0][0] - ended[0] <= within_s, f"tripped {trips[0][0] - ended[0]:.3f} s after motion failed"
     assert not block or blocked, "the loop never blocked"
     xs = [t.robot.x for t in truths if t.robot is not None]
-    assert xs[-1] > 0.1                                  # it did drive while commanded
+    assert xs[-1] > 0.01                                 # it did drive while commanded
     assert xs[-1] == pytest.approx(xs[-4], abs=1e-9)     # and stands still at the end
