@@ -42,7 +42,8 @@ class HealthcheckSettings(BaseModel):
 
     service: str = Field(description="service whose liveliness token and Health are checked")
     timeout_s: float = Field(3.0, gt=0, description="how long to wait for the token and a first Health")
-    window_s: float = Field(2.0, gt=0, description="how long the Health stream is watched for progress")
+    window_s: float = Field(3.5, gt=0, description="how long the Health stream is watched for progress "
+                                                 "(longer than the watchdog's stall_s)")
     watchdog: WatchdogSettings = Field(WatchdogSettings(), description="when the Health says hung")
 
 
@@ -116,8 +117,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("service", help="service name, e.g. tracker")
     parser.add_argument("--timeout", type=float, default=3.0,
                         help="seconds to wait for the token and the first Health (default 3)")
-    parser.add_argument("--window", type=float, default=2.0,
-                        help="seconds of Health watched for progress (default 2)")
+    parser.add_argument("--window", type=float, default=3.5,
+                        help="seconds of Health watched for progress (default 3.5)")
     add_bus_arguments(parser)
     args = parser.parse_args(argv)
     bus_settings = bus_settings_from_args(args)

@@ -39,7 +39,7 @@ class WatchdogSettings(BaseModel):
 
     health_timeout_s: float = Field(default=1.0, gt=0.0, description="no Health this long -> silent, s")
     stall_s: float = Field(
-        default=1.5, gt=0.0, description="progress unchanged this long while inputs arrive -> stalled, s")
+        default=3.0, gt=0.0, description="progress unchanged this long while inputs arrive -> stalled, s")
     min_stalled_inputs: int = Field(
         default=3, ge=1, description="inputs that must arrive without progress before a loop counts as stalled")
     first_health_s: float = Field(

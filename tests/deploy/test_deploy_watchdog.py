@@ -70,7 +70,7 @@ def test_a_stopped_router_is_killed_and_restarted_and_the_services_come_back(tmp
 
 def healthcheck(port: int, service: str, *extra: str) -> subprocess.CompletedProcess[str]:
     return subprocess.run([sys.executable, "-m", "deploy.healthcheck", service, "--mode", "client",
-                           "--connect", f"tcp/127.0.0.1:{port}", "--timeout", "3", "--window", "2", *extra],
+                           "--connect", f"tcp/127.0.0.1:{port}", "--timeout", "3", *extra],
                           cwd=ROOT, capture_output=True, text=True, timeout=60)
 
 
