@@ -19,7 +19,7 @@ from __future__ import annotations
 import logging
 import threading
 import time
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from contextlib import contextmanager, nullcontext
 from pathlib import Path
 from typing import Literal
@@ -106,7 +106,8 @@ def run(bus: ZenohBus | MemoryBus, settings: SimServiceSettings, stopping: threa
     watchers = Watchers(settings)
     deadman = Deadman(settings.deadman)
     published = 0
-    with bus.queue(keys.cmd_vel, maxsize=64) as commands, base_deadman(bus, sim, deadman, commands) as arrivals, \
+    with bus.queue(keys.cmd_vel, maxsize=64) as commands, \
+            base_deadman(bus, sim, deadman, commands, settings.pacing == "realtime") as arrivals, \
             bus.publisher(keys.frames) as frames, bus.publisher(keys.ground_truth) as truths, \
             bus.publisher(keys.odometry) as odometry, bus.publisher(keys.slam_pose) as slam, \
             (bus.queue(keys.tracks, maxsize=64) if settings.pacing == "lockstep" else nullcontext()) as tracks:
@@ -181,8 +182,9 @@ class Arrivals:
     deadman's thread looks at the queue's count), so that commands that queued while the loop
     was blocked are known to be old."""
 
-    def __init__(self, commands: Queue[VelocityCommand]) -> None:
+    def __init__(self, commands: Queue[VelocityCommand], clock: Callable[[], float]) -> None:
         self._commands = commands
+        self.clock = clock
         self._count = 0
         self.newest_s = -float("inf")
 
@@ -194,30 +196,34 @@ class Arrivals:
 
 @contextmanager
 def base_deadman(bus: ZenohBus | MemoryBus, sim: Simulation, deadman: Deadman,
-                 commands: Queue[VelocityCommand]) -> Iterator[Arrivals]:
-    """Motion's liveliness token feeds the deadman, and a thread of its own stops the base the
-    moment it trips, even while the simulation loop is blocked (a put to a stalled router)."""
+                 commands: Queue[VelocityCommand], realtime: bool) -> Iterator[Arrivals]:
+    """Motion's liveliness token feeds the deadman. In real time, silence is wall-clock time and
+    a thread of its own stops the base the moment it trips, even while the simulation loop is
+    blocked (a put to a stalled router); in lockstep and fast pacing the base lives on sim time,
+    and so does its deadman (a slow loop is not a silent motion then)."""
     done = threading.Event()
-    arrivals = Arrivals(commands)
+    arrivals = Arrivals(commands, time.monotonic if realtime else (lambda: sim.time_of(max(sim.index, 0))))
 
     def on_alive(service: str, alive: bool) -> None:
         if service == "motion":
-            deadman.on_liveliness(alive, time.monotonic())
+            deadman.on_liveliness(alive, arrivals.clock())
 
     def watch() -> None:
         while not done.wait(DEADMAN_CHECK_S):
-            now = time.monotonic()
+            now = arrivals.clock()
             arrivals.look(now)
             _stop_on_trip(sim, deadman, now)
 
     thread = threading.Thread(target=watch, name="sim-deadman", daemon=True)
     with bus.watch_alive(on_alive):
-        thread.start()
+        if realtime:
+            thread.start()
         try:
             yield arrivals
         finally:
             done.set()
-            thread.join(1.0)
+            if realtime:
+                thread.join(1.0)
 
 
 def _stop_on_trip(sim: Simulation, deadman: Deadman, now: float) -> bool:
@@ -232,7 +238,7 @@ def _stop_on_trip(sim: Simulation, deadman: Deadman, now: float) -> bool:
 
 def hold_base_on_silence(sim: Simulation, deadman: Deadman, commands_used: int, arrivals: Arrivals) -> None:
     """After the commands of this turn: zero the base while the deadman is engaged."""
-    now = time.monotonic()
+    now = arrivals.clock()
     arrivals.look(now)
     if commands_used:
         deadman.on_command(now, arrivals.newest_s)
