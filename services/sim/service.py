@@ -22,7 +22,7 @@ from __future__ import annotations
 import logging
 import threading
 import time
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from contextlib import contextmanager, nullcontext
 from pathlib import Path
 from typing import Literal
@@ -118,12 +118,12 @@ def run(bus: ZenohBus | MemoryBus, settings: SimServiceSettings, stopping: threa
     guard = GuardedBase(settings.command_guard, Rejections(counters, log))
     deadman = Deadman(settings.deadman)
     published = 0
-    with base_deadman(bus, sim, deadman) as arrivals, bus.publisher(keys.frames) as frames, \
-            bus.publisher(keys.ground_truth) as truths, bus.publisher(keys.odometry) as odometry, \
-            bus.publisher(keys.slam_pose) as slam, bus.queue(keys.cmd_vel, maxsize=64) as commands, \
+    with bus.queue(keys.cmd_vel, maxsize=64) as commands, \
+            base_deadman(bus, sim, deadman, commands, settings.pacing == "realtime") as arrivals, \
+            bus.publisher(keys.frames) as frames, bus.publisher(keys.ground_truth) as truths, \
+            bus.publisher(keys.odometry) as odometry, bus.publisher(keys.slam_pose) as slam, \
             (bus.queue(keys.tracks, maxsize=64) if settings.pacing == "lockstep" else nullcontext()) as tracks:
         # only lockstep reads the tracker's results: an unread queue would overflow every frame
-        arrivals.watch(commands)
         start = time.monotonic()
         tracking = False   # lockstep engages once the tracker has answered a frame
         try:
@@ -191,43 +191,52 @@ DEADMAN_CHECK_S = 0.02
 
 
 class Arrivals:
-    """When the newest command reached this process: the command queue stamps each arrival on the
-    bus's thread, so commands that queued while the loop was blocked are known to be old."""
+    """When the newest command reached the command queue, to within ``DEADMAN_CHECK_S`` (the
+    deadman's thread looks at the queue's count), so that commands that queued while the loop
+    was blocked are known to be old."""
 
-    def __init__(self) -> None:
-        self._queue: Queue[VelocityCommand] | None = None
+    def __init__(self, commands: Queue[VelocityCommand], clock: Callable[[], float]) -> None:
+        self._commands = commands
+        self.clock = clock
+        self._count = 0
+        self.newest_s = -float("inf")
 
-    def watch(self, commands: Queue[VelocityCommand]) -> None:
-        self._queue = commands
-
-    @property
-    def newest_s(self) -> float:
-        return -float("inf") if self._queue is None else self._queue.last_arrival_s
+    def look(self, now: float) -> None:
+        count = self._commands.received
+        if count != self._count:
+            self._count, self.newest_s = count, now
 
 
 @contextmanager
-def base_deadman(bus: ZenohBus | MemoryBus, sim: Simulation, deadman: Deadman) -> Iterator[Arrivals]:
-    """Motion's liveliness token feeds the deadman, and a thread of its own stops the base the
-    moment it trips, even while the simulation loop is blocked (a put to a stalled router)."""
+def base_deadman(bus: ZenohBus | MemoryBus, sim: Simulation, deadman: Deadman,
+                 commands: Queue[VelocityCommand], realtime: bool) -> Iterator[Arrivals]:
+    """Motion's liveliness token feeds the deadman. In real time, silence is wall-clock time and
+    a thread of its own stops the base the moment it trips, even while the simulation loop is
+    blocked (a put to a stalled router); in lockstep and fast pacing the base lives on sim time,
+    and so does its deadman (a slow loop is not a silent motion then)."""
     done = threading.Event()
-    arrivals = Arrivals()
+    arrivals = Arrivals(commands, time.monotonic if realtime else (lambda: sim.time_of(max(sim.index, 0))))
 
     def on_alive(service: str, alive: bool) -> None:
         if service == "motion":
-            deadman.on_liveliness(alive, time.monotonic())
+            deadman.on_liveliness(alive, arrivals.clock())
 
     def watch() -> None:
         while not done.wait(DEADMAN_CHECK_S):
-            _stop_on_trip(sim, deadman, time.monotonic())
+            now = arrivals.clock()
+            arrivals.look(now)
+            _stop_on_trip(sim, deadman, now)
 
     thread = threading.Thread(target=watch, name="sim-deadman", daemon=True)
     with bus.watch_alive(on_alive):
-        thread.start()
+        if realtime:
+            thread.start()
         try:
             yield arrivals
         finally:
             done.set()
-            thread.join(1.0)
+            if realtime:
+                thread.join(1.0)
 
 
 def _stop_on_trip(sim: Simulation, deadman: Deadman, now: float) -> bool:
@@ -242,8 +251,9 @@ def _stop_on_trip(sim: Simulation, deadman: Deadman, now: float) -> bool:
 
 def hold_base_on_silence(sim: Simulation, deadman: Deadman, commands_used: int, arrivals: Arrivals) -> None:
     """After the commands of this turn: zero the base while the deadman is engaged."""
-    now = time.monotonic()
+    now = arrivals.clock()
+    arrivals.look(now)
     if commands_used:
-        deadman.on_command(now, min(now, arrivals.newest_s))
+        deadman.on_command(now, arrivals.newest_s)
     if not _stop_on_trip(sim, deadman, now) and deadman.engaged:
         sim.command(0.0, 0.0)
