@@ -41,6 +41,8 @@ def build_parser() -> argparse.ArgumentParser:
                             "edge, 0 = pure P (default %(default)s)")
     group.add_argument("--rate", type=float, default=MotionSettings().rate_hz,
                        help="minimum command rate, Hz (default %(default)s)")
+    group.add_argument("--max-rate", type=float, default=MotionSettings().max_rate_hz,
+                       help="maximum command rate, Hz: faster tracks wait (default %(default)s)")
     return parser
 
 
@@ -55,7 +57,7 @@ def settings_from_args(args: argparse.Namespace) -> MotionSettings:
         feedforward_fall_tau_s=args.feedforward_fall_tau, turn_feedforward_gain=args.turn_feedforward_gain,
     )
     return MotionSettings(intrinsics=intrinsics, mount=mount, controller=controller,
-                          rate_hz=args.rate)
+                          rate_hz=args.rate, max_rate_hz=args.max_rate)
 
 
 def main(argv: list[str] | None = None) -> int:

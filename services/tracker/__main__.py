@@ -59,6 +59,12 @@ def build_parser() -> argparse.ArgumentParser:
                              f"(default {CredibilitySettings().t_lost_s})")
     parser.add_argument("--frame-history", type=_positive(int), metavar="N",
                         help=f"frames kept for inits (default {AdapterSettings().frame_history})")
+    parser.add_argument("--max-frame-age", type=_positive(float), metavar="SECONDS",
+                        help=f"skip frames older than this by their capture stamp "
+                             f"(default {AdapterSettings().freshness.max_age_s})")
+    parser.add_argument("--min-box", type=_positive(float), metavar="PX",
+                        help=f"refuse init boxes smaller than this inside the image "
+                             f"(default {AdapterSettings().boxes.min_size_px})")
     add_bus_arguments(parser)
     return parser
 
@@ -79,6 +85,11 @@ def main(argv: list[str] | None = None) -> int:
     adapter = AdapterSettings(init_box=args.init_box, init_from_groundtruth=args.init_from_groundtruth)
     if args.frame_history is not None:
         adapter = adapter.model_copy(update={"frame_history": args.frame_history})
+    if args.max_frame_age is not None:
+        adapter = adapter.model_copy(update={"freshness": adapter.freshness.model_copy(
+            update={"max_age_s": args.max_frame_age})})
+    if args.min_box is not None:
+        adapter = adapter.model_copy(update={"boxes": adapter.boxes.model_copy(update={"min_size_px": args.min_box})})
     eco_settings = EcoSettings()
     following = Following(following_settings, lambda: EcoTracker(eco_settings))
     with ServiceRuntime("tracker", bus_settings_from_args(args)) as rt:
