@@ -22,8 +22,8 @@ a frame whose size or intrinsics are implausible or change mid-stream (``shared.
 the tracker goes on with the next good frames), a frame older than ``freshness.max_age_s`` by its
 capture stamp when it is read (``shared.freshness``: a backlog delivered after a freeze is
 skipped; a track that took long to compute is published anyway, its consumers judge its stamp;
-after an initialisation, which may take longer than the limit while a lockstep source waits for
-it, the next frame is the new reference),
+while there is no target, and after an initialisation (which may take longer than the limit while
+a lockstep source waits for it), the next frame is the new reference),
 and an init whose box is not inside the image or smaller than ``boxes.min_size_px`` (the old
 target stays).
 """
@@ -205,6 +205,8 @@ class TrackerService:
     def _admit(self, frame: RGBDFrame, received_s: float) -> bool:
         """The frame gate and the freshness check; a refused frame is counted and skipped."""
         problem = self._gate.check(frame)
+        if problem is None and not self.following.active:
+            self._frame_clock.restart()  # nothing to track yet: any frame may start it (a lockstep source waits)
         if problem is None:
             judged = self._frame_clock.judge(frame.stamp_ns, received_s)
             if not judged.accepted:
