@@ -17,15 +17,18 @@ counted then. Frames that arrive before any target is known are counted as dropp
 to track); frames the tracker cannot process are logged and counted as rejected, and the loop
 goes on. So every frame a source numbered is a TargetTrack, dropped, or rejected.
 
-Bad input is refused at the door and counted per kind in ``Health`` (``shared.plausibility``):
-a frame whose size or intrinsics are implausible or change mid-stream (``shared.frame_gate``;
-the tracker goes on with the next good frames), a frame older than ``freshness.max_age_s`` by its
-capture stamp when it is read (``shared.freshness``: a backlog delivered after a freeze is
-skipped; a track that took long to compute is published anyway, its consumers judge its stamp;
-while there is no target, and after an initialisation (which may take longer than the limit while
-a lockstep source waits for it), the next frame is the new reference),
-and an init whose box is not inside the image or smaller than ``boxes.min_size_px`` (the old
-target stays).
+Bad input is refused at the door and counted per kind in ``Health`` (``shared.plausibility``),
+and the tracker goes on with the next good input:
+
+- a frame whose size or intrinsics are implausible, or change mid-stream without a restart of
+  the stream (``shared.frame_gate``);
+- a frame older than ``freshness.max_age_s`` by its capture stamp when it is read
+  (``shared.freshness``), e.g. a backlog delivered after a freeze. While there is no target, and
+  right after an initialisation (which may take longer than the limit while a lockstep source
+  waits for it), the next frame is the clock's new reference. A track that took long to compute
+  is still published: its consumers judge its stamp;
+- an init whose box is not inside the image or smaller than ``boxes.min_size_px`` (the old
+  target stays).
 """
 
 from __future__ import annotations
@@ -233,15 +236,12 @@ class TrackerService:
         self._image_size = size
         self._remember(frame)
         due = self._take_init(frame)
+        if due is not None and not self._plausible_init(due[0], size):
+            due = None
         verdict: FrameVerdict | None = None
         if due is not None:
             init, image = due
             on_this_frame = image is frame.rgb
-            problem = check_box(init.box, (size[1], size[0]), self.settings.boxes)
-            if problem is not None:
-                self.rejections.reject(problem, what=f"init from {init.source}")
-                due = None
-        if due is not None:
             try:
                 started = self.following.start(image, _xywh(init.box),
                                                frame.depth if on_this_frame else None,
@@ -265,6 +265,12 @@ class TrackerService:
             log.info("frame %d: PL %d -> %d", frame.seq, verdict.assessment.previous_pl, verdict.assessment.pl)
             self.rt.set_state("running", f"tracking (track {verdict.track_id}), PL {verdict.assessment.pl}")
         return self._publish(frame, verdict, received_s)
+
+    def _plausible_init(self, init: TargetInit, size: tuple[int, int]) -> bool:
+        problem = check_box(init.box, (size[1], size[0]), self.settings.boxes)
+        if problem is not None:
+            self.rejections.reject(problem, what=f"init from {init.source}")
+        return problem is None
 
     def _remember(self, frame: RGBDFrame) -> None:
         with self._lock:
