@@ -6,37 +6,41 @@ the wall clock (it waits for the tracker on every frame). A consumer cannot comp
 with its own clock directly, and judging by arrival alone would trust a frame that sat in a
 buffer for 12 s while a process was frozen.
 
-:class:`CaptureClock` estimates "now" in the source's clock as *the stamp of the newest message
-it accepted, plus the host monotonic time since that message arrived*:
+:class:`CaptureClock` estimates "now" in the source's clock from *the stamp of the newest message
+it accepted* and *the host monotonic time since that message arrived*, scaled by the rate at which
+the source's clock has been advancing against the host's:
 
-    now_capture(t) = stamp_ref + (t - arrived_ref)
+    now_capture(t) = stamp_ref + rate * (t - arrived_ref)
     age(message)   = now_capture(arrival) - stamp
 
-So a message's age is how much longer it took to arrive than the capture time it claims has
-passed since the reference message: ~0 for a live stream whatever its clock domain, and the
-length of the freeze for a backlog delivered after one. The reference moves only to messages that
-are accepted, so a backlog of old messages stays old however many of them arrive. Lockstep runs
-still work: between two consecutive frames sim time advances by one frame period while the host
-waits for the tracker; the difference (the tracker's time per frame) is the age, and the reference
-moves on with every accepted frame, so the error never accumulates.
+``rate`` is measured over the accepted messages of the last ``rate_window_s`` (stamp advance over
+host advance), clipped to [``min_rate``, 1]: 1 for a live camera, whatever its clock domain and
+however many frames a latest-only reader skips; about 0.3 for a simulator in lockstep behind a
+tracker that needs 0.1 s per frame. So a message's age is how much more source time passed before
+it arrived than its stamp admits: ~0 for a live stream, the length of the freeze for a backlog
+delivered after one, and -- in lockstep, where the source is paused while it waits -- a tracker's
+0.4 s hiccup counts as the ~0.1 s of sim time it is worth, not as a 0.4 s delay. The reference and
+the rate move only with accepted messages, so a backlog stays old however many of it arrive.
 
 A message stamped more than ``max_ahead_s`` ahead of the estimate is refused too (a forged stamp
 far in the future would otherwise make every real message look stale). While messages are being
 refused, the reference moves to the newest of them in two cases:
 
 - *a paused or slowed source*: over the refused messages (at least ``slow_source_span_s`` of host
-  time), the source's clock advanced by less than ``slow_source_ratio`` of the host time. A
-  simulator in lockstep that waited for a slow tracker does that; a backlog does the opposite (it
-  arrives faster than its stamps advance), and a stream that is late by a constant delay advances
-  at the host's rate, so both stay refused;
+  time), the source's clock advanced by less than ``slow_source_ratio`` of the host time (a
+  simulator that paused longer than the limit). A backlog does the opposite (it arrives faster
+  than its stamps advance), and a stream late by a constant delay advances at the host's rate, so
+  both stay refused;
 - *a clock jump*: everything was refused for ``resync_after_s`` (a restarted source starts at 0).
 
-What it cannot see: a stream whose delay grows by less than ``max_age_s`` per message looks like a
-slow source. Latest-only subscriptions keep such a backlog from building up in the consumer itself.
+What it cannot see: a stream late by the same delay from its first message on (there is no earlier
+reference), and one whose delay grows by less than the limit per message (it looks like a slow
+source). Latest-only subscriptions keep such a backlog from building up in the consumer itself.
 """
 
 from __future__ import annotations
 
+import collections
 from dataclasses import dataclass
 from typing import Literal
 
@@ -53,6 +57,10 @@ class FreshnessSettings(BaseModel):
     max_age_s: float = Field(default=0.5, gt=0.0, description="older messages (by capture stamp) are refused, s")
     max_ahead_s: float = Field(
         default=2.0, gt=0.0, description="messages stamped further ahead of the estimated clock are refused, s")
+    rate_window_s: float = Field(
+        default=1.0, gt=0.0, description="host time over which the source clock's rate is measured, s")
+    min_rate: float = Field(
+        default=0.05, gt=0.0, le=1.0, description="slowest source clock rate assumed (share of host time)")
     resync_after_s: float = Field(
         default=3.0, gt=0.0, description="after refusing everything this long, restart the clock estimate, s")
     slow_source_ratio: float = Field(
@@ -80,6 +88,7 @@ class CaptureClock:
         self.settings = settings
         self._stamp_ref: int | None = None
         self._arrived_ref = 0.0
+        self._history: collections.deque[tuple[int, float]] = collections.deque()
         self._first_refused: tuple[int, float] | None = None
         self.resyncs = 0
 
@@ -88,12 +97,24 @@ class CaptureClock:
         the consumer's own, e.g. a tracker initialisation, in lockstep where the source waited for it)."""
         self._stamp_ref = None
         self._first_refused = None
+        self._history.clear()
+
+    @property
+    def rate(self) -> float:
+        """Source clock seconds per host second, over the recent accepted messages (1 until known)."""
+        if len(self._history) < 2:
+            return 1.0
+        (old_stamp, old_host), (new_stamp, new_host) = self._history[0], self._history[-1]
+        span = new_host - old_host
+        if span < 0.5 * self.settings.rate_window_s:
+            return 1.0
+        return min(1.0, max(self.settings.min_rate, (new_stamp - old_stamp) / 1e9 / span))
 
     def now_ns(self, host_s: float) -> int | None:
         """The estimated capture-clock time at host monotonic time ``host_s`` (None before any message)."""
         if self._stamp_ref is None:
             return None
-        return self._stamp_ref + int((host_s - self._arrived_ref) * 1e9)
+        return self._stamp_ref + int(self.rate * (host_s - self._arrived_ref) * 1e9)
 
     def age_s(self, stamp_ns: int, host_s: float) -> float:
         """Age of a capture stamp at host time ``host_s`` (0 before any message)."""
@@ -120,6 +141,7 @@ class CaptureClock:
         slow = span >= s.slow_source_span_s and (stamp_ns - first_stamp) / 1e9 < s.slow_source_ratio * span
         if slow or span >= s.resync_after_s:
             self.resyncs += 1
+            self._history.clear()
             self._accept(stamp_ns, arrived_s)
             return Judgement("resync", age)
         return Judgement("stale" if age > 0 else "ahead", age)
@@ -128,3 +150,9 @@ class CaptureClock:
         self._stamp_ref = stamp_ns
         self._arrived_ref = arrived_s
         self._first_refused = None
+        history = self._history
+        if history and stamp_ns < history[-1][0]:
+            history.clear()   # the stamps went back (a resync): the rate starts again
+        history.append((stamp_ns, arrived_s))
+        while len(history) > 2 and arrived_s - history[1][1] >= self.settings.rate_window_s:
+            history.popleft()

@@ -43,14 +43,15 @@ def test_a_frame_finished_after_a_freeze_is_old_at_publish_time() -> None:
 
 def test_lockstep_a_simulator_slower_than_the_host_stays_fresh() -> None:
     clock = CaptureClock(SETTINGS)
-    # sim time advances one frame while the host waits 0.15 s for the tracker, then a 0.9 s hiccup
-    arrivals = [i * 0.15 for i in range(40)]
-    arrivals = arrivals[:20] + [t + 0.9 for t in arrivals[20:]]
-    verdicts = feed(clock, [i * FRAME_NS for i in range(40)], arrivals)
-    assert verdicts[:20] == ["fresh"] * 20
-    assert verdicts[20] == "stale"             # the hiccup itself looks like a delay ...
-    assert "resync" in verdicts[21:24]         # ... but the source's clock then runs slower than the host's
-    assert verdicts[-10:] == ["fresh"] * 10
+    # sim time advances one frame while the host waits 0.15 s for the tracker (clock rate ~0.22);
+    # a 0.9 s hiccup is ~0.2 s of sim time: fresh; a 5 s pause is too long, but the source is slow
+    gaps = [0.15] * 20 + [0.9] + [0.15] * 20 + [5.0] + [0.15] * 20
+    arrivals = [sum(gaps[:i]) for i in range(len(gaps))]
+    verdicts = feed(clock, [i * FRAME_NS for i in range(len(gaps))], arrivals)
+    assert verdicts[:42] == ["fresh"] * 42
+    assert clock.rate < 0.3
+    assert verdicts[42] == "stale"
+    assert "resync" in verdicts[43:47] and verdicts[-10:] == ["fresh"] * 10
 
 
 def test_a_replay_faster_than_real_time_is_fresh() -> None:
