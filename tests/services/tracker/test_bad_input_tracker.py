@@ -34,7 +34,9 @@ class Rig:
         following = Following(FollowingSettings(), lambda: EcoTracker(EcoSettings()))
         self.rt = ServiceRuntime("tracker", BusSettings(), bus=self.bus, handle_signals=False, health_period=60.0)
         self.rt.__enter__()
-        self.service = TrackerService(self.rt, following, AdapterSettings(init_box=target_box(0))).__enter__()
+        self.now = 100.0   # the service's host clock: one camera period per frame, whatever the machine's load
+        self.service = TrackerService(self.rt, following, AdapterSettings(init_box=target_box(0)),
+                                      clock=lambda: self.now).__enter__()
         self.tracks: list[TargetTrack] = []
         self._sub = self.bus.subscribe(self.bus.keys.tracks, self.tracks.append)
         self.frames = self.bus.publisher(self.bus.keys.frames)
@@ -50,6 +52,7 @@ class Rig:
     def put(self, frame: RGBDFrame) -> None:
         self.frames.put(frame)
         self.seq += 1
+        self.now += FRAME_NS / 1e9
         self.service.poll(timeout=0.0)
 
     def raw(self, key: str, payload: bytes) -> None:
