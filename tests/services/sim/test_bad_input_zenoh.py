@@ -85,7 +85,6 @@ def health_kinds(health: Health) -> dict[str, int]:
 
 def test_every_key_under_bad_input_while_following(free_port: int, tmp_path: Path) -> None:
     with running_graph(free_port, tmp_path) as (graph, watch):
-        pids = {name: graph.pid_of(name) for name in SERVICES}
         with graph.sim("long_disappearance", "--duration", "30") as sim:
             assert watch.wait_for_command(follows, timeout=90.0, after=0.0) is not None, \
                 f"the robot never followed:\n{graph.output()[-3000:]}"
@@ -152,7 +151,6 @@ def test_every_key_under_bad_input_while_following(free_port: int, tmp_path: Pat
             assert sim.process.poll() is None, f"the simulator died:\n{sim.output()[-3000:]}"
         output = graph.output()
 
-    assert {name: graph_pid for name, graph_pid in pids.items()} == pids
     for name in SERVICES:
         assert f"started {name} (pid" in output and output.count(f"started {name} (pid") == 1, \
             f"{name} was restarted:\n{output[-3000:]}"
