@@ -139,13 +139,7 @@ class Publisher(Generic[M]):
 
     def wait_for_subscribers(self, timeout: float) -> bool:
         """Block until a subscriber matches (so a first message is not lost), up to ``timeout``."""
-        deadline = time.monotonic() + timeout
-        # zenoh 1.10's stub types matching_status as bool; at run time it is a MatchingStatus
-        while not self._publisher.matching_status.matching:  # type: ignore[attr-defined]
-            if time.monotonic() >= deadline:
-                return False
-            time.sleep(0.005)
-        return True
+        return wait_for_matching(self._publisher, timeout)
 
     def close(self) -> None:
         self._publisher.undeclare()
@@ -155,6 +149,18 @@ class Publisher(Generic[M]):
 
     def __exit__(self, *exc: object) -> None:
         self.close()
+
+
+def wait_for_matching(publisher: zenoh.Publisher, timeout: float) -> bool:
+    """Block until a subscriber matches ``publisher`` (a put right after a subscriber appears can
+    be lost otherwise), up to ``timeout`` s; False on time-out."""
+    deadline = time.monotonic() + timeout
+    # zenoh 1.10's stub types matching_status as bool; at run time it is a MatchingStatus
+    while not publisher.matching_status.matching:  # type: ignore[attr-defined]
+        if time.monotonic() >= deadline:
+            return False
+        time.sleep(0.005)
+    return True
 
 
 class ZenohBus(Subscriptions):

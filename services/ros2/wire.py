@@ -20,6 +20,7 @@ from services.ros2 import names
 from services.ros2.cdr import hash_segment
 from services.ros2.rejects import RejectTally, RosInputError
 from services.ros2.settings import Ros2Settings
+from shared.bus import wait_for_matching
 from shared.delivery import Closer, guarded
 
 
@@ -44,13 +45,7 @@ class RosPublisher:
             self.sent += 1
 
     def wait_for_subscribers(self, timeout: float) -> bool:
-        deadline = time.monotonic() + timeout
-        # zenoh 1.10's stub types matching_status as bool; at run time it is a MatchingStatus
-        while not self._publisher.matching_status.matching:  # type: ignore[attr-defined]
-            if time.monotonic() >= deadline:
-                return False
-            time.sleep(0.005)
-        return True
+        return wait_for_matching(self._publisher, timeout)
 
     def close(self) -> None:
         self._publisher.undeclare()

@@ -94,10 +94,7 @@ class LiveFoxglove:
         channel = self._channels.get((item.topic, item.schema_name))
         if channel is None:
             if item.is_json:
-                schema = foxglove.Schema(name=item.schema_name, encoding="jsonschema",
-                                         data=fx.json_schema(item.schema_name))
-                channel = foxglove.Channel(item.topic, schema=schema, message_encoding="json", context=self.context)
-                self._channels[(item.topic, item.schema_name)] = channel
+                channel = self._channels[(item.topic, item.schema_name)] = fx.channel_for(item, self.context)
             else:
                 channel = self._protobuf_channel(item.topic, type(item.message).get_schema())
         channel.log(item.message if item.is_json else item.message.encode(), log_time=item.log_time_ns)

@@ -190,6 +190,18 @@ def message_items(key: str, message: Message, log_time_ns: int, color: ColorForm
             for item in items]
 
 
+def channel_for(item: Item, context: Any) -> Any:
+    """A foxglove-sdk channel for ``item``'s topic in ``context`` (an MCAP file's or the live
+    server's): JSON with the message's JSON schema, or protobuf with the Foxglove schema."""
+    import foxglove  # the SDK's native module: only where a channel is made
+
+    if item.is_json:
+        schema = foxglove.Schema(name=item.schema_name, encoding="jsonschema", data=json_schema(item.schema_name))
+        return foxglove.Channel(item.topic, schema=schema, message_encoding="json", context=context)
+    return foxglove.Channel(item.topic, schema=type(item.message).get_schema(), message_encoding="protobuf",
+                            context=context)
+
+
 def _schema_name(message: Any) -> str:
     return type(message).get_schema().name
 

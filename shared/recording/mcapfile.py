@@ -188,14 +188,7 @@ class _FoxgloveFile:
     def _log(self, item: fx.Item) -> None:
         channel = self._channels.get((item.topic, item.schema_name))
         if channel is None:
-            if item.is_json:
-                schema = foxglove.Schema(name=item.schema_name, encoding="jsonschema",
-                                         data=fx.json_schema(item.schema_name))
-                channel = foxglove.Channel(item.topic, schema=schema, message_encoding="json", context=self._context)
-            else:
-                channel = foxglove.Channel(item.topic, schema=type(item.message).get_schema(),
-                                           message_encoding="protobuf", context=self._context)
-            self._channels[(item.topic, item.schema_name)] = channel
+            channel = self._channels[(item.topic, item.schema_name)] = fx.channel_for(item, self._context)
         channel.log(item.message if item.is_json else item.message.encode(), log_time=item.log_time_ns)
 
     def flush(self) -> None:
