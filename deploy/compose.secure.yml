@@ -17,7 +17,7 @@ x-role: &role
 
 services:
   router:
-    command: ["-c", "/etc/humanfollow/router/router.json5"]
+    command: ["router", "--config", "/etc/humanfollow/router/router.json5"]
     volumes:
       - ${HF_SECURE_DIR:-./secrets/robot1}/router:/etc/humanfollow/router:ro
   sim:
@@ -47,3 +47,9 @@ services:
   monitor:
     environment: {<<: *role, HF_ZENOH_CONFIG: /etc/humanfollow/monitor/monitor.json5}
     volumes: ["${HF_SECURE_DIR:-./secrets/robot1}/monitor:/etc/humanfollow/monitor:ro"]
+  viewer:
+    environment: {<<: *role, HF_ZENOH_CONFIG: /etc/humanfollow/viewer/viewer.json5}
+    volumes: ["${HF_SECURE_DIR:-./secrets/robot1}/viewer:/etc/humanfollow/viewer:ro"]
+  ros2:
+    environment: {<<: *role, HF_ZENOH_CONFIG: /etc/humanfollow/ros2/ros2.json5}
+    volumes: ["${HF_SECURE_DIR:-./secrets/robot1}/ros2:/etc/humanfollow/ros2:ro"]

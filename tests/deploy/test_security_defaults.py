@@ -235,8 +235,9 @@ def test_the_compose_overlay_gives_each_container_its_own_role_only(tmp_path: Pa
                               listen="tls/0.0.0.0:7447"))
     router = overlay["services"]["router"]
     mounted = {volume.rsplit(":", 2)[1] for volume in router["volumes"]}
-    assert Path(router["command"][1]).parent.as_posix() in mounted
-    assert router["command"][1] == router_config_path(installed).as_posix()
+    config = router["command"][router["command"].index("--config") + 1]  # the project image's router
+    assert Path(config).parent.as_posix() in mounted
+    assert config == router_config_path(installed).as_posix()
     for name in base["services"]:
         if name == "router":
             continue
