@@ -3,8 +3,10 @@
 A command is published immediately on every new track (so frame-to-command latency is the
 tracker's plus a few ms, not half a control period) and, between tracks, at least every
 ``1 / rate_hz`` s (the heartbeat: zeros included, with the reason), so a base can treat silence
-as failure -- but never more often than ``max_rate_hz``: a track arriving sooner waits, so a
-flood of tracks cannot flood the base. Tracks are admitted by :meth:`MotionCore.admit`
+as failure. A track published at most every ``1 / max_rate_hz`` s triggers a command: one
+arriving sooner after the last track-triggered command waits (the heartbeat never comes sooner
+than a period after any command), so a flood of tracks cannot flood the base, and in lockstep a
+track never waits for a heartbeat that just went out. Tracks are admitted by :meth:`MotionCore.admit`
 (plausible, and fresh by their capture stamp); refused ones are counted per kind in ``Health``.
 """
 
@@ -56,6 +58,7 @@ class MotionLoop:
         self._period = 1.0 / core.settings.rate_hz
         self._min_interval = 1.0 / max(core.settings.max_rate_hz, core.settings.rate_hz)
         self._last_publish: float | None = None
+        self._last_track_publish: float | None = None
         self._new_track = False
         self.seq = 0
         self.tracks_in = 0
@@ -69,7 +72,7 @@ class MotionLoop:
         stale_at = self.core.controller.stale_at()
         if stale_at is not None and now <= stale_at < due:
             due = stale_at + 1e-3  # brake at the staleness limit, not up to a period after it
-        allowed = now if self._last_publish is None else self._last_publish + self._min_interval
+        allowed = now if self._last_track_publish is None else self._last_track_publish + self._min_interval
         if self._new_track:  # a track is waiting for the rate limit
             due = max(now, min(due, allowed))
         track = self._tracks.get(timeout=max(0.0, due - now))
@@ -81,7 +84,10 @@ class MotionLoop:
         if track is not None:
             self.tracks_in += 1
             self._new_track = self._take(track, now) or self._new_track
-        if now < allowed or (now < due and not self._new_track):
+        if self._new_track and now >= allowed:
+            self._last_track_publish = now
+            return self._publish(now)
+        if now < due:
             return None
         return self._publish(now)
 

@@ -114,12 +114,10 @@ def test_a_command_follows_each_track_immediately() -> None:
     loop = MotionLoop(MotionCore(settings), Source(), Sink(), clock=lambda: clock[0])
     assert loop.run_once() is not None  # first heartbeat is due at once
     assert sent[0].reason == "stopped-stale"
-    assert loop.run_once() is None  # a track at once: it waits for the rate limit, not for the heartbeat
-    command = loop.run_once()
-    assert command is not None and command.stamp_ns == 5_000_000_000
-    assert clock[0] == pytest.approx(100.0 + 1.0 / settings.max_rate_hz)
+    command = loop.run_once()  # a track: published without waiting for the heartbeat
+    assert command is not None and command.stamp_ns == 5_000_000_000 and clock[0] == 100.0
     assert command.reason in ("following", "limit")
-    assert loop.run_once() is not None and clock[0] == pytest.approx(100.0 + 1.0 / settings.max_rate_hz + 0.05)
+    assert loop.run_once() is not None and clock[0] == pytest.approx(100.0 + 1.0 / settings.rate_hz)
     assert loop.stop().linear == 0.0
 
 
