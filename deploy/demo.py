@@ -8,8 +8,12 @@ For each scenario this launches the ``sim`` profile (router, simulator, tracker,
 pose, recorder, monitor as separate processes, exactly as ``humanfollow up sim`` does), lets the
 simulator play the scenario to its end in real time, and then builds the report folder from the
 recording: the indicators plot (the paper's Fig. 7), the route map (Fig. 13), a contact sheet of
-what the camera saw with the tracker's box and PL state, and the closed-loop metrics. The
-metrics table of all scenarios is printed at the end.
+what the camera saw with the tracker's box and PL state, and the closed-loop metrics.
+
+It prints one line per scenario as it finishes (seconds, exit code, recording size), then the disk
+use of the run and the metrics table of all scenarios as the last lines. The services' logs go to
+``<report>/<scenario>/services.log`` (the report's to ``<report>/report.log``); ``--show-logs``
+shows them live instead.
 """
 
 from __future__ import annotations
@@ -18,11 +22,13 @@ import argparse
 import logging
 import subprocess
 import sys
+import time
 from pathlib import Path
-from typing import Literal
+from typing import IO, Literal
 
 from pydantic import BaseModel, ConfigDict, Field
 
+from deploy.demo_output import ScenarioOutcome, disk_use, progress_line, summary_lines
 from services.sim.scenarios import SCENARIOS, get_scenario
 from shared.settings import free_tcp_port
 
@@ -40,11 +46,25 @@ class DemoSettings(BaseModel):
         description="simulator clock: lockstep (reproducible metrics) or realtime")
     launcher_timeout_s: float = Field(gt=0, description="longest a scenario may take, wall clock")
     view: bool = Field(default=False, description="also start the viewer (page and Foxglove server, loopback)")
+    show_logs: bool = Field(default=False, description="services' logs on the terminal, not in a file per scenario")
+
+    def log_file(self, scenario: str) -> Path | None:
+        return None if self.show_logs else self.report_dir / scenario / "services.log"
 
 
+def _log_target(path: Path | None) -> IO[str] | None:
+    """Where a child's output goes: the file (truncated), or None for the terminal."""
+    return None if path is None else path.open("w", encoding="utf-8")
 
-def run_scenario(settings: DemoSettings, scenario: str) -> Path:
-    """Run one scenario closed loop; returns its recording."""
+
+def tail(path: Path | None, lines: int = 15) -> str:
+    if path is None or not path.is_file():
+        return ""
+    return "\n".join(path.read_text(encoding="utf-8", errors="replace").splitlines()[-lines:])
+
+
+def run_scenario(settings: DemoSettings, scenario: str) -> tuple[ScenarioOutcome, Path]:
+    """Run one scenario closed loop; returns how it ended and where its recording is."""
     folder = settings.report_dir / scenario
     folder.mkdir(parents=True, exist_ok=True)
     recording = folder / "recording.mcap"
@@ -60,21 +80,44 @@ def run_scenario(settings: DemoSettings, scenario: str) -> Path:
     ]
     if not settings.view:
         command += ["--skip", "viewer"]
-    LOG.info("scenario %s (%.0f s of sim time): %s", scenario, get_scenario(scenario).duration_s,
-             " ".join(command[2:]))
-    completed = subprocess.run(command, timeout=settings.launcher_timeout_s, check=False)
-    if completed.returncode != 0:
-        raise RuntimeError(f"the sim profile ended with exit code {completed.returncode} in {scenario}")
-    if not recording.exists():
-        raise RuntimeError(f"no recording was written for {scenario} ({recording})")
-    return recording
+    log = settings.log_file(scenario)
+    header = (f"scenario {scenario} ({get_scenario(scenario).duration_s:.0f} s of sim time): "
+              f"{' '.join(command[2:])}")
+    LOG.debug("%s", header)
+    started = time.monotonic()
+    exit_code: int | None
+    target = _log_target(log)
+    try:
+        if target is not None:
+            target.write(header + "\n")
+            target.flush()
+        exit_code = subprocess.run(command, timeout=settings.launcher_timeout_s, check=False, stdout=target,
+                                   stderr=subprocess.STDOUT if target is not None else None).returncode
+    except subprocess.TimeoutExpired:
+        exit_code = None
+    finally:
+        if target is not None:
+            target.close()
+    size = recording.stat().st_size if recording.is_file() else None
+    outcome = ScenarioOutcome(scenario=scenario, seconds=time.monotonic() - started, exit_code=exit_code,
+                              recording_bytes=size, log=log)
+    return outcome, recording
 
 
-def build_reports(settings: DemoSettings, recordings: list[Path]) -> int:
-    """One report folder per recording and the metrics table on stdout."""
+def build_reports(settings: DemoSettings, recordings: list[Path]) -> tuple[int, str]:
+    """One report folder per recording; returns the exit code and the metrics table."""
     command = [sys.executable, "-m", "lab.report", *map(str, recordings),
                "--out", str(settings.report_dir if len(recordings) > 1 else recordings[0].parent)]
-    return subprocess.run(command, check=False).returncode
+    log = None if settings.show_logs else settings.report_dir / "report.log"
+    target = _log_target(log)
+    try:
+        completed = subprocess.run(command, check=False, stdout=subprocess.PIPE, stderr=target, text=True)
+    finally:
+        if target is not None:
+            target.close()
+    if completed.returncode != 0 and log is not None:
+        LOG.error("the report failed (exit %d); the end of %s:\n%s", completed.returncode, log, tail(log))
+    return completed.returncode, completed.stdout
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -91,22 +134,36 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--view", action="store_true",
                         help="watch the run live: http://127.0.0.1:8080/ in a browser, or Foxglove on "
                              "ws://127.0.0.1:8765 (best with --pacing realtime)")
+    parser.add_argument("--show-logs", action="store_true",
+                        help="show the services' logs live on the terminal (default: a services.log "
+                             "file in each scenario's report folder)")
     args = parser.parse_args(argv)
     logging.basicConfig(level=logging.INFO, format="%(asctime)s demo %(levelname)s: %(message)s")
     settings = DemoSettings(scenarios=tuple(args.scenarios or SCENARIOS), report_dir=args.report,
                             seed=args.seed, port=args.port, pacing=args.pacing,
-                            launcher_timeout_s=args.timeout, view=args.view)
-    recordings = []
+                            launcher_timeout_s=args.timeout, view=args.view, show_logs=args.show_logs)
+    return run_demo(settings)
+
+
+def run_demo(settings: DemoSettings) -> int:
     if settings.view:
-        LOG.info("watch live: http://127.0.0.1:8080/ (browser) or ws://127.0.0.1:8765 (Foxglove)")
-    for scenario in settings.scenarios:
-        try:
-            recordings.append(run_scenario(settings, scenario))
-        except (RuntimeError, subprocess.TimeoutExpired) as error:
-            LOG.error("%s", error)
+        print("watch live: http://127.0.0.1:8080/ (browser) or ws://127.0.0.1:8765 (Foxglove)", flush=True)
+    outcomes, recordings = [], []
+    for index, scenario in enumerate(settings.scenarios, start=1):
+        outcome, recording = run_scenario(settings, scenario)
+        print(progress_line(outcome, index, len(settings.scenarios)), flush=True)
+        if outcome.exit_code != 0 or outcome.recording_bytes is None:
+            problem = {None: f"timed out after {settings.launcher_timeout_s:.0f} s",
+                       0: f"wrote no recording ({recording})"}.get(
+                outcome.exit_code, f"ended with exit code {outcome.exit_code}")
+            LOG.error("scenario %s %s%s", scenario, problem,
+                      f"; the end of {outcome.log}:\n{tail(outcome.log)}" if outcome.log else "")
             return 1
-    status = build_reports(settings, recordings)
-    LOG.info("reports in %s/", settings.report_dir)
+        outcomes.append(outcome)
+        recordings.append(recording)
+    status, table = build_reports(settings, recordings)
+    written = disk_use([settings.report_dir / o.scenario for o in outcomes] + [settings.report_dir / "report.log"])
+    print("\n".join(summary_lines(outcomes, written, settings.report_dir, table)), flush=True)
     return status
 
 

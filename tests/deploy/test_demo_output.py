@@ -1,0 +1,102 @@
+"""The shape of ``./run demo``'s output: a line per scenario, the disk use, the table last.
+
+The launches and the report are replaced by stand-ins that write files the way they would, so
+this runs in milliseconds and never starts the simulator.
+"""
+
+from __future__ import annotations
+
+import re
+from pathlib import Path
+
+import pytest
+
+from deploy import demo
+from deploy.demo_output import ScenarioOutcome, disk_use, human_bytes, progress_line, summary_lines
+
+TABLE = "| metric | a | b |\n|---|---|---|\n| duration | 1.0 s | 2.0 s |\n"
+PROGRESS = re.compile(r"^\[(\d)/(\d)\] (\w+)  \d+\.\d s  exit 0  recording \d+(\.\d)? (B|kB|MB|GB)"
+                      r"  log \S+services\.log$")
+
+
+def outcome(name: str, size: int | None = 2_500_000, code: int | None = 0) -> ScenarioOutcome:
+    return ScenarioOutcome(scenario=name, seconds=61.25, exit_code=code, recording_bytes=size,
+                           log=Path("reports") / name / "services.log")
+
+
+def test_human_bytes() -> None:
+    assert [human_bytes(n) for n in (0, 999, 1000, 2_500_000, 6_000_000_000, 12_345_000_000_000)] == \
+        ["0 B", "999 B", "1.0 kB", "2.5 MB", "6.0 GB", "12345.0 GB"]
+
+
+def test_progress_line_names_scenario_time_exit_code_size_and_log() -> None:
+    assert progress_line(outcome("distractor"), 2, 5) == \
+        "[2/5] distractor  61.2 s  exit 0  recording 2.5 MB  log reports/distractor/services.log"
+    failed = progress_line(outcome("x", size=None, code=None), 1, 1)
+    assert "timed out" in failed and "no recording" in failed
+    live = progress_line(outcome("x").model_copy(update={"log": None}), 1, 1)
+    assert "log" not in live
+
+
+def test_summary_states_disk_use_then_ends_with_the_table() -> None:
+    lines = summary_lines([outcome("a"), outcome("b")], 6_000_000_000, Path("reports"), TABLE)
+    assert "6.0 GB" in lines[0] and "reports/" in lines[0] and "recordings 5.0 MB" in lines[0]
+    assert lines[1:] == TABLE.rstrip("\n").splitlines()
+
+
+def test_disk_use_counts_files_of_folders_and_files(tmp_path: Path) -> None:
+    (tmp_path / "a" / "deep").mkdir(parents=True)
+    (tmp_path / "a" / "deep" / "x").write_bytes(b"1" * 100)
+    (tmp_path / "b").write_bytes(b"1" * 20)
+    assert disk_use([tmp_path / "a", tmp_path / "b", tmp_path / "missing"]) == 120
+
+
+def test_run_demo_prints_one_line_per_scenario_then_disk_use_then_table_last(
+        tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]) -> None:
+    settings = demo.DemoSettings(scenarios=("a", "b"), report_dir=tmp_path, seed=1, port=None,
+                                 pacing="lockstep", launcher_timeout_s=10)
+
+    def fake_scenario(settings: demo.DemoSettings, scenario: str) -> tuple[ScenarioOutcome, Path]:
+        folder = settings.report_dir / scenario
+        folder.mkdir()
+        (folder / "recording.mcap").write_bytes(b"r" * 1500)
+        (folder / "services.log").write_text("[tracker] many lines the terminal must not see\n")
+        return outcome(scenario, size=1500).model_copy(update={"log": folder / "services.log"}), \
+            folder / "recording.mcap"
+
+    monkeypatch.setattr(demo, "run_scenario", fake_scenario)
+    monkeypatch.setattr(demo, "build_reports", lambda settings, recordings: (0, TABLE))
+    assert demo.run_demo(settings) == 0
+    lines = capsys.readouterr().out.splitlines()
+    assert [PROGRESS.match(line).group(3) for line in lines[:2]] == ["a", "b"]  # type: ignore[union-attr]
+    assert re.search(r"this run wrote 3\.\d kB in .+ \(recordings 3\.0 kB\)", lines[2])
+    assert lines[3:] == TABLE.rstrip("\n").splitlines()
+    assert not any("tracker" in line for line in lines)
+
+
+def test_a_failed_scenario_stops_the_demo_and_shows_the_end_of_its_log(
+        tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str],
+        caplog: pytest.LogCaptureFixture) -> None:
+    settings = demo.DemoSettings(scenarios=("a", "b"), report_dir=tmp_path, seed=1, port=None,
+                                 pacing="lockstep", launcher_timeout_s=10)
+    log = tmp_path / "services.log"
+    log.write_text("".join(f"line {i}\n" for i in range(40)) + "ERROR tracker crashed\n")
+    monkeypatch.setattr(demo, "run_scenario",
+                        lambda settings, scenario: (outcome(scenario, None, 1).model_copy(update={"log": log}),
+                                                    tmp_path / "none.mcap"))
+    monkeypatch.setattr(demo, "build_reports", lambda *_: pytest.fail("no report after a failure"))
+    assert demo.run_demo(settings) == 1
+    out = capsys.readouterr().out
+    assert len(out.splitlines()) == 1 and "exit 1" in out
+    assert "ended with exit code 1" in caplog.text and "ERROR tracker crashed" in caplog.text
+    assert "line 0\n" not in caplog.text
+
+
+def test_show_logs_flag_and_the_existing_flags_parse(monkeypatch: pytest.MonkeyPatch) -> None:
+    seen: list[demo.DemoSettings] = []
+    monkeypatch.setattr(demo, "run_demo", lambda settings: seen.append(settings) or 0)
+    assert demo.main(["--scenario", "distractor", "--view", "--show-logs", "--pacing", "realtime",
+                      "--seed", "3", "--timeout", "50", "--report", "out"]) == 0
+    assert seen[0].show_logs and seen[0].view and seen[0].log_file("distractor") is None
+    assert demo.main([]) == 0
+    assert not seen[1].show_logs and seen[1].log_file("a") == Path("reports/a/services.log")
