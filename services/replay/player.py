@@ -4,6 +4,8 @@
 rate 0 = no waiting). ``Lockstep`` releases a frame only once the consumer acknowledged the
 previous frame (a ``TargetTrack`` whose ``frame_seq`` is that frame's ``seq``, or any later
 one) or ``timeout_s`` passed; non-frame messages go out immediately, in recorded order.
+Until it is engaged (the consumer's first answer, or a target sent to it) a frame waits only
+``startup_wait_s``: a tracker without a target answers nothing, as the simulator's lockstep has it.
 """
 
 from __future__ import annotations
@@ -39,6 +41,12 @@ class Acks:
         self._highest = -1
         self._seen: set[int] = set()
 
+    @property
+    def any(self) -> bool:
+        """The consumer has answered at least one frame."""
+        with self._cond:
+            return self._highest >= 0
+
     def ack(self, frame_seq: int) -> None:
         with self._cond:
             self._seen.add(frame_seq)
@@ -60,18 +68,34 @@ class Acks:
 class Lockstep:
     """Gate frames on acknowledgements of the previous frame."""
 
-    def __init__(self, acks: Acks, timeout_s: float) -> None:
+    def __init__(self, acks: Acks, timeout_s: float, startup_wait_s: float | None = None) -> None:
         self.acks = acks
         self.timeout_s = timeout_s
+        self.startup_wait_s = timeout_s if startup_wait_s is None else startup_wait_s
         self.pending: int | None = None
         self.timeouts: list[int] = []
+        self.unanswered_at_startup = 0
+        self._engaged = startup_wait_s is None  # without a startup wait: the full timeout from the start
+
+    @property
+    def engaged(self) -> bool:
+        self._engaged = self._engaged or self.acks.any
+        return self._engaged
+
+    def engage(self) -> None:
+        """The consumer was given a target: from now on wait the full ``timeout_s`` (its start may be slow)."""
+        self._engaged = True
 
     def before_frame(self, stopping: threading.Event) -> None:
         """Block until the previously released frame was acknowledged (or timed out)."""
         if self.pending is not None:
-            acked = self.acks.wait(self.pending, self.timeout_s, stopping)
+            engaged = self.engaged
+            acked = self.acks.wait(self.pending, self.timeout_s if engaged else self.startup_wait_s, stopping)
             if not acked and not stopping.is_set():
-                self.timeouts.append(self.pending)
+                if engaged:
+                    self.timeouts.append(self.pending)
+                else:
+                    self.unanswered_at_startup += 1
         self.pending = None
 
     def released(self, frame_seq: int) -> None:

@@ -6,6 +6,12 @@ the void. In lockstep the recorded messages on the acknowledgement key (``keys.t
 replayed: the live tracker produces them. Files of a rotated recording are played in the order
 given. A torn or damaged file is replayed as far as it is readable, then reported (exit 1).
 
+In lockstep the tracker is started from the recording's own first ``TargetInit`` (``keys.target_init``,
+usually re-id's after enrolment): it is sent just before the frame it names, and its recorded copy
+is not sent again. Until the tracker answers a first frame (or is given that target) a frame waits
+only ``lockstep_startup_wait_s``: a tracker without a target answers nothing. If it has answered
+nothing for a second and the recording holds no target, the replay says so and how to give one.
+
 Recordings of both layouts are replayed (``shared.recording.mcapread``): the raw one sends the
 recorded bytes, the Foxglove one the messages rebuilt from it. A file with a channel of a foreign
 encoding or schema (not written by the recorder) is refused before anything is sent (exit 2):
@@ -20,7 +26,7 @@ import threading
 import time
 from collections.abc import Iterator
 from contextlib import ExitStack
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 from mcap.exceptions import McapError
@@ -36,10 +42,15 @@ from shared.recording.mcapfile import RecordedMessage, RecordingReader
 from shared.recording.mcapread import RAW_ENCODING
 from shared.recording.peek import peek_int
 from shared.runtime import Counters
-from shared.schemas import TargetTrack
+from shared.schemas import TargetInit, TargetTrack
 
 log = logging.getLogger("humanfollow.replay")
 FRAME_TYPE = "rgbd_frame"
+NO_ANSWER_WARN_S = 1.0
+HOW_TO_GIVE_A_TARGET = (
+    "give the tracker one: let re-id enrol the person (her face in view), or, with the replay profile, "
+    "--extra tracker=--init-from-groundtruth (a recording with camera/groundtruth) or "
+    "--set tracker.init-box=X,Y,W,H, or the tracker/init queryable")
 
 
 class ReplaySettings(BaseModel):
@@ -53,6 +64,9 @@ class ReplaySettings(BaseModel):
     lockstep: bool = Field(default=False, description="next frame only after the tracker answered the previous one")
     lockstep_timeout_s: float = Field(
         default=5.0, gt=0, description="lockstep: give up waiting for an answer after this")
+    lockstep_startup_wait_s: float = Field(
+        default=0.1, gt=0, description="lockstep: wait per frame until the tracker first answers or is given "
+                                       "the recording's target")
     wait_subscribers_s: float = Field(
         default=10.0, ge=0, description="wait this long for subscribers before the first message")
     exclude_keys: tuple[str, ...] = Field(default=(), description="recorded keys not to replay, comma separated",
@@ -113,6 +127,31 @@ def scan_channels(files: tuple[Path, ...]) -> Channels:
     return Channels(replayable, foreign)
 
 
+@dataclass
+class RecordedTarget:
+    """The recording's first TargetInit: sent just before the frame it names."""
+
+    frame_seq: int
+    source: str
+    payload: bytes
+    log_time_ns: int
+    sent: bool = field(default=False)
+
+
+def first_target_init(files: tuple[Path, ...], key: str) -> RecordedTarget | None:
+    """The first decodable ``TargetInit`` recorded on ``key`` (reading stops there)."""
+    for path in files:
+        for message in RecordingReader(path):
+            if message.key != key:
+                continue
+            try:
+                init = message.decode(TargetInit)
+                return RecordedTarget(init.frame_seq, init.source, message.payload, message.log_time_ns)
+            except DecodeError:
+                continue
+    return None
+
+
 def _messages(files: tuple[Path, ...], readers: list[RecordingReader]) -> Iterator[RecordedMessage]:
     for path in files:
         reader = RecordingReader(path)
@@ -148,10 +187,17 @@ def run_replay(bus: ZenohBus | MemoryBus, settings: ReplaySettings, stopping: th
         return 2
     channels = {k: s for k, s in scanned.replayable.items() if k not in excluded}
     acks = Acks()
-    lockstep = Lockstep(acks, settings.lockstep_timeout_s)
+    lockstep = Lockstep(acks, settings.lockstep_timeout_s, settings.lockstep_startup_wait_s)
     timing = OriginalTiming(settings.rate)
+    init_key = bus.keys.target_init.key
+    target = first_target_init(settings.files, init_key) if settings.lockstep and init_key in channels else None
+    if target is not None:
+        log.info("lockstep: the tracker starts from the recording's TargetInit (%s) for frame %d",
+                 target.source, target.frame_seq)
     readers: list[RecordingReader] = []
     sent = 0
+    first_frame_s: float | None = None
+    said_no_target = False
     with bus.subscribe(bus.keys.tracks, lambda track: acks.ack(track.frame_seq)) if settings.lockstep else ExitStack():
         _wait_for_subscribers(bus, channels, settings.wait_subscribers_s)
         for message in _messages(settings.files, readers):
@@ -159,11 +205,10 @@ def run_replay(bus: ZenohBus | MemoryBus, settings: ReplaySettings, stopping: th
                 break
             if message.key in excluded:
                 continue
+            if target is not None and message.key == init_key and message.log_time_ns == target.log_time_ns:
+                continue  # the recording's target, already sent before its frame
             is_frame = message.schema_name == FRAME_TYPE
-            if settings.lockstep:
-                if is_frame:
-                    lockstep.before_frame(stopping)
-            else:
+            if not settings.lockstep:
                 delay = timing.due(message.log_time_ns) - time.monotonic()
                 if delay > 0 and stopping.wait(delay):
                     break
@@ -173,6 +218,20 @@ def run_replay(bus: ZenohBus | MemoryBus, settings: ReplaySettings, stopping: th
                 counters.rejected += 1
                 log.error("replay: undecodable %s on %s skipped: %s", message.schema_name, message.key, error)
                 continue
+            if settings.lockstep and is_frame:
+                lockstep.before_frame(stopping)
+                first_frame_s = time.monotonic() if first_frame_s is None else first_frame_s
+                if target is not None and not target.sent and peek_int(payload, "seq") >= target.frame_seq:
+                    bus.put_raw(init_key, target.payload)
+                    target.sent = True
+                    lockstep.engage()
+                    sent += 1
+                elif target is None and not said_no_target and not lockstep.engaged \
+                        and time.monotonic() - first_frame_s >= NO_ANSWER_WARN_S:
+                    said_no_target = True
+                    log.warning("lockstep: the tracker has answered no frame in %.0f s: it has no target, and "
+                                "this recording holds no TargetInit on %s; %s", NO_ANSWER_WARN_S, init_key,
+                                HOW_TO_GIVE_A_TARGET)
             bus.put_raw(message.key, payload)
             sent += 1
             counters.frames_out += 1
@@ -180,6 +239,8 @@ def run_replay(bus: ZenohBus | MemoryBus, settings: ReplaySettings, stopping: th
                 lockstep.released(peek_int(payload, "seq"))
         if settings.lockstep and not stopping.is_set():
             lockstep.before_frame(stopping)
+    if lockstep.unanswered_at_startup:
+        log.info("lockstep: %d frames went out before the tracker had a target", lockstep.unanswered_at_startup)
     if lockstep.timeouts:
         log.warning("lockstep: %d frames timed out waiting for %s (first seq %d)",
                     len(lockstep.timeouts), TargetTrack.__name__, lockstep.timeouts[0])

@@ -54,6 +54,13 @@ INIT_ALLOWANCE_S = 10.0
 """An ECO initialisation (feature extraction, factorised-convolution optimisation) takes 0.3-2.5 s
 here depending on the load; the loop shows no progress meanwhile, and may show none this long."""
 
+NO_TARGET_WARN_S = 1.0
+"""Frames arrive but no target is known this long: say so, and how to give one (once per stretch)."""
+HOW_TO_GIVE_A_TARGET = (
+    "give one: a TargetInit on reid/init (re-id enrols the person's face, or a replayed recording "
+    "holds one), the tracker/init queryable, --init-box X,Y,W,H, or --init-from-groundtruth "
+    "(a dataset or the simulator publishing camera/groundtruth)")
+
 
 class AdapterSettings(BaseModel):
     """How the adapter starts and feeds the tracker."""
@@ -106,6 +113,8 @@ class TrackerService:
         self._seq = 0
         self._ack_seq = 0
         self.idle_frames = 0
+        self._idle_since: float | None = None  # first frame of the current stretch without a target
+        self._said_no_target = False
         self.missed_frames = 0
         self._last_frame_seq: int | None = None
         self.ignored_reacquired = 0
@@ -197,6 +206,7 @@ class TrackerService:
         frame = self._frames.get(self.settings.poll_timeout_s if timeout is None else timeout)
         if frame is None:
             return None
+        self._collect_events()  # an init that came while we waited applies to this very frame
         received = self._clock()
         self.rt.counters.frames_in += 1
         self._count_gap(frame.seq)
@@ -266,9 +276,9 @@ class TrackerService:
                 if on_this_frame:
                     verdict = started
         if not self.following.active:
-            self.idle_frames += 1
-            self.rt.set_state("running", "waiting for a target")
+            self._no_target()
             return None
+        self._idle_since, self._said_no_target = None, False
         if verdict is None:
             verdict = self.following.step(frame.rgb, frame.stamp_ns / 1e9, frame.depth,
                                           frame.intrinsics.depth_scale)
@@ -276,6 +286,16 @@ class TrackerService:
             log.info("frame %d: PL %d -> %d", frame.seq, verdict.assessment.previous_pl, verdict.assessment.pl)
             self.rt.set_state("running", f"tracking (track {verdict.track_id}), PL {verdict.assessment.pl}")
         return self._publish(frame, verdict, received_s)
+
+    def _no_target(self) -> None:
+        self.idle_frames += 1
+        now = self._clock()
+        self._idle_since = now if self._idle_since is None else self._idle_since
+        if not self._said_no_target and now - self._idle_since >= NO_TARGET_WARN_S:
+            self._said_no_target = True
+            log.warning("frames arrive but there is no target (%d dropped in %.1f s); %s",
+                        self.idle_frames, now - self._idle_since, HOW_TO_GIVE_A_TARGET)
+        self.rt.set_state("running", "waiting for a target")
 
     def _remember(self, frame: RGBDFrame) -> None:
         with self._lock:
