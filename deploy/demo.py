@@ -28,11 +28,12 @@ from typing import IO, Literal
 
 from pydantic import BaseModel, ConfigDict, Field
 
-from deploy.demo_output import ScenarioOutcome, disk_use, progress_line, summary_lines
+from deploy.demo_output import ScenarioOutcome, disk_use, progress_line, restarted_services, summary_lines
 from services.sim.scenarios import SCENARIOS, get_scenario
 from shared.settings import free_tcp_port
 
 LOG = logging.getLogger("demo")
+CHECKOUT = Path(__file__).resolve().parents[1]
 
 
 class DemoSettings(BaseModel):
@@ -99,8 +100,9 @@ def run_scenario(settings: DemoSettings, scenario: str) -> tuple[ScenarioOutcome
         if target is not None:
             target.close()
     size = recording.stat().st_size if recording.is_file() else None
+    restarts = restarted_services(log.read_text(encoding="utf-8", errors="replace")) if log is not None else ()
     outcome = ScenarioOutcome(scenario=scenario, seconds=time.monotonic() - started, exit_code=exit_code,
-                              recording_bytes=size, log=log)
+                              recording_bytes=size, log=log, restarts=restarts)
     return outcome, recording
 
 
@@ -163,7 +165,8 @@ def run_demo(settings: DemoSettings) -> int:
         recordings.append(recording)
     status, table = build_reports(settings, recordings)
     written = disk_use([settings.report_dir / o.scenario for o in outcomes] + [settings.report_dir / "report.log"])
-    print("\n".join(summary_lines(outcomes, written, settings.report_dir, table)), flush=True)
+    cleanable = settings.report_dir.resolve() == (CHECKOUT / "reports").resolve()
+    print("\n".join(summary_lines(outcomes, written, settings.report_dir, table, cleanable=cleanable)), flush=True)
     return status
 
 

@@ -6,6 +6,7 @@ the simulator. The services' own logs go to a file per scenario (``services.log`
 
 from __future__ import annotations
 
+import re
 from collections.abc import Iterable, Sequence
 from pathlib import Path
 
@@ -22,6 +23,15 @@ class ScenarioOutcome(BaseModel):
     exit_code: int | None = Field(description="the launcher's exit code; None when it timed out")
     recording_bytes: int | None = Field(description="size of the recording; None when none was written")
     log: Path | None = Field(description="the services' log file; None when the logs were shown live")
+    restarts: tuple[str, ...] = Field(default=(), description="services the launcher restarted (crash or hang)")
+
+
+RESTART_MARK = re.compile(r"\[launcher\] WARNING (\S+) .* restarting in ")
+
+
+def restarted_services(log_text: str) -> tuple[str, ...]:
+    """Who the launcher restarted, in order, from its log lines (``deploy.supervisor``)."""
+    return tuple(match.group(1) for match in RESTART_MARK.finditer(log_text))
 
 
 def human_bytes(size: int) -> str:
@@ -40,6 +50,8 @@ def progress_line(outcome: ScenarioOutcome, index: int, total: int) -> str:
     recording = "no recording" if outcome.recording_bytes is None \
         else f"recording {human_bytes(outcome.recording_bytes)}"
     line = f"[{index}/{total}] {outcome.scenario}  {outcome.seconds:.1f} s  {status}  {recording}"
+    if outcome.restarts:  # the figures then come from a run that was interrupted: say so
+        line += f"  RESTARTED {', '.join(outcome.restarts)}"
     return line if outcome.log is None else f"{line}  log {outcome.log}"
 
 
@@ -55,10 +67,12 @@ def disk_use(paths: Iterable[Path]) -> int:
 
 
 def summary_lines(outcomes: Sequence[ScenarioOutcome], written_bytes: int, report_dir: Path,
-                  table: str) -> list[str]:
-    """The end of the demo: the disk use of this run, then the metrics table as the last lines."""
+                  table: str, *, cleanable: bool = True) -> list[str]:
+    """The end of the demo: the disk use of this run, then the metrics table as the last lines.
+    ``cleanable``: ``./run clean`` removes ``report_dir`` (it is the checkout's reports/)."""
     recordings = sum(o.recording_bytes or 0 for o in outcomes)
     seconds = sum(o.seconds for o in outcomes)
     lines = [f"{len(outcomes)} scenario(s) in {seconds:.0f} s; this run wrote {human_bytes(written_bytes)} "
-             f"in {report_dir}/ (recordings {human_bytes(recordings)}); ./run clean removes it"]
+             f"in {report_dir}/ (recordings {human_bytes(recordings)})"
+             + ("; ./run clean removes it" if cleanable else "")]
     return lines + table.rstrip("\n").splitlines()

@@ -12,7 +12,14 @@ from pathlib import Path
 import pytest
 
 from deploy import demo
-from deploy.demo_output import ScenarioOutcome, disk_use, human_bytes, progress_line, summary_lines
+from deploy.demo_output import (
+    ScenarioOutcome,
+    disk_use,
+    human_bytes,
+    progress_line,
+    restarted_services,
+    summary_lines,
+)
 
 TABLE = "| metric | a | b |\n|---|---|---|\n| duration | 1.0 s | 2.0 s |\n"
 PROGRESS = re.compile(r"^\[(\d)/(\d)\] (\w+)  \d+\.\d s  exit 0  recording \d+(\.\d)? (B|kB|MB|GB)"
@@ -38,10 +45,21 @@ def test_progress_line_names_scenario_time_exit_code_size_and_log() -> None:
     assert "log" not in live
 
 
+def test_restarts_in_the_log_are_named_on_the_progress_line() -> None:
+    log = ("[launcher] WARNING sim hangs (no Health for 1.5 s): SIGKILL and restart\n"
+           "[launcher] WARNING sim was killed by SIGKILL after 71.4 s; restarting in 0.0 s (failure 1 of 5)\n"
+           "[tracker]  INFO restarting in my head\n"
+           "[launcher] WARNING recorder exited with code 1 after 3.0 s; restarting in 0.5 s (failure 1 of 5)\n")
+    assert restarted_services(log) == ("sim", "recorder")
+    line = progress_line(outcome("a").model_copy(update={"restarts": ("sim", "recorder")}), 1, 1)
+    assert "recording 2.5 MB  RESTARTED sim, recorder  log " in line
+
+
 def test_summary_states_disk_use_then_ends_with_the_table() -> None:
     lines = summary_lines([outcome("a"), outcome("b")], 6_000_000_000, Path("reports"), TABLE)
     assert "6.0 GB" in lines[0] and "reports/" in lines[0] and "recordings 5.0 MB" in lines[0]
-    assert lines[1:] == TABLE.rstrip("\n").splitlines()
+    assert lines[1:] == TABLE.rstrip("\n").splitlines() and "./run clean" in lines[0]
+    assert "./run clean" not in summary_lines([outcome("a")], 1, Path("/x"), TABLE, cleanable=False)[0]
 
 
 def test_disk_use_counts_files_of_folders_and_files(tmp_path: Path) -> None:
