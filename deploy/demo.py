@@ -34,6 +34,8 @@ from shared.settings import free_tcp_port
 
 LOG = logging.getLogger("demo")
 CHECKOUT = Path(__file__).resolve().parents[1]
+LAUNCHER_STOP_S = 30.0
+"""After a scenario's timeout: how long the launcher may take to stop its services before SIGKILL."""
 
 
 class DemoSettings(BaseModel):
@@ -64,6 +66,20 @@ def tail(path: Path | None, lines: int = 15) -> str:
     return "\n".join(path.read_text(encoding="utf-8", errors="replace").splitlines()[-lines:])
 
 
+def _launch(command: list[str], timeout_s: float, target: IO[str] | None) -> int | None:
+    """Run the launcher; its exit code, or None when it overran ``timeout_s`` and was stopped."""
+    with subprocess.Popen(command, stdout=target, stderr=subprocess.STDOUT if target is not None else None) as child:
+        try:
+            return child.wait(timeout=timeout_s)
+        except subprocess.TimeoutExpired:
+            child.terminate()  # the launcher stops its services (SIGTERM, then SIGKILL after its grace)
+            try:
+                child.wait(timeout=LAUNCHER_STOP_S)
+            except subprocess.TimeoutExpired:
+                child.kill()
+            return None
+
+
 def run_scenario(settings: DemoSettings, scenario: str) -> tuple[ScenarioOutcome, Path]:
     """Run one scenario closed loop; returns how it ended and where its recording is."""
     folder = settings.report_dir / scenario
@@ -92,10 +108,7 @@ def run_scenario(settings: DemoSettings, scenario: str) -> tuple[ScenarioOutcome
         if target is not None:
             target.write(header + "\n")
             target.flush()
-        exit_code = subprocess.run(command, timeout=settings.launcher_timeout_s, check=False, stdout=target,
-                                   stderr=subprocess.STDOUT if target is not None else None).returncode
-    except subprocess.TimeoutExpired:
-        exit_code = None
+        exit_code = _launch(command, settings.launcher_timeout_s, target)
     finally:
         if target is not None:
             target.close()

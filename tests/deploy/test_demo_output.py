@@ -118,3 +118,16 @@ def test_show_logs_flag_and_the_existing_flags_parse(monkeypatch: pytest.MonkeyP
     assert seen[0].show_logs and seen[0].view and seen[0].log_file("distractor") is None
     assert demo.main([]) == 0
     assert not seen[1].show_logs and seen[1].log_file("a") == Path("reports/a/services.log")
+
+
+def test_a_launch_that_overruns_is_stopped_with_sigterm_and_reported_as_timed_out(tmp_path: Path) -> None:
+    import sys
+
+    script = ("import signal, sys, time\n"
+              "signal.signal(signal.SIGTERM, lambda *_: (print('stopping everything', flush=True), sys.exit(0)))\n"
+              "print('up', flush=True)\n"
+              "time.sleep(60)\n")
+    log = tmp_path / "services.log"
+    with log.open("w") as target:
+        assert demo._launch([sys.executable, "-c", script], 3.0, target) is None
+    assert "stopping everything" in log.read_text()  # the launcher was asked to stop its services
