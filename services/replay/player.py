@@ -4,14 +4,14 @@
 rate 0 = no waiting). ``Lockstep`` releases a frame only once the consumer acknowledged the
 previous frame (a ``TargetTrack`` whose ``frame_seq`` is that frame's ``seq``, or any later
 one) or ``timeout_s`` passed; non-frame messages go out immediately, in recorded order.
-Until it is engaged (the consumer's first answer, or a target sent to it) a frame waits only
-``startup_wait_s``: a tracker without a target answers nothing, as the simulator's lockstep has it.
+A tracker without a target answers nothing: see ``Lockstep`` for how frames go on then.
 """
 
 from __future__ import annotations
 
 import threading
 import time
+from collections.abc import Callable
 
 
 class OriginalTiming:
@@ -66,37 +66,51 @@ class Acks:
 
 
 class Lockstep:
-    """Gate frames on acknowledgements of the previous frame."""
+    """Gate frames on acknowledgements of the previous frame.
 
-    def __init__(self, acks: Acks, timeout_s: float, startup_wait_s: float | None = None) -> None:
+    With ``startup_wait_s``, until the consumer's first answer a frame before ``target_frame`` (the
+    recording's target comes with that frame: the consumer cannot answer before it) waits only that
+    long. Any other frame waits ``timeout_s`` (a consumer may take long to start, e.g. from ground
+    truth). ``on_silence`` is called once, ``silence_s`` into the first unanswered full wait.
+    """
+
+    def __init__(self, acks: Acks, timeout_s: float, startup_wait_s: float | None = None,
+                 silence_s: float = 1.0, on_silence: Callable[[], None] | None = None) -> None:
         self.acks = acks
         self.timeout_s = timeout_s
-        self.startup_wait_s = timeout_s if startup_wait_s is None else startup_wait_s
+        self.startup_wait_s = startup_wait_s
+        self.silence_s = silence_s
+        self.on_silence = on_silence
+        self.target_frame = -1
         self.pending: int | None = None
         self.timeouts: list[int] = []
         self.unanswered_at_startup = 0
-        self._engaged = startup_wait_s is None  # without a startup wait: the full timeout from the start
 
-    @property
-    def engaged(self) -> bool:
-        self._engaged = self._engaged or self.acks.any
-        return self._engaged
-
-    def engage(self) -> None:
-        """The consumer was given a target: from now on wait the full ``timeout_s`` (its start may be slow)."""
-        self._engaged = True
+    def _short_wait(self, pending: int) -> bool:
+        return self.startup_wait_s is not None and not self.acks.any and pending < self.target_frame
 
     def before_frame(self, stopping: threading.Event) -> None:
         """Block until the previously released frame was acknowledged (or timed out)."""
-        if self.pending is not None:
-            engaged = self.engaged
-            acked = self.acks.wait(self.pending, self.timeout_s if engaged else self.startup_wait_s, stopping)
-            if not acked and not stopping.is_set():
-                if engaged:
-                    self.timeouts.append(self.pending)
-                else:
-                    self.unanswered_at_startup += 1
-        self.pending = None
+        pending, self.pending = self.pending, None
+        if pending is None:
+            return
+        if self._short_wait(pending):
+            assert self.startup_wait_s is not None
+            if not self.acks.wait(pending, self.startup_wait_s, stopping) and not stopping.is_set():
+                self.unanswered_at_startup += 1
+            return
+        first = self.timeout_s
+        if self.on_silence is not None and not self.acks.any:
+            first = min(self.timeout_s, self.silence_s)
+        if self.acks.wait(pending, first, stopping) or stopping.is_set():
+            return
+        if first < self.timeout_s:
+            assert self.on_silence is not None
+            self.on_silence()
+            self.on_silence = None
+            if self.acks.wait(pending, self.timeout_s - first, stopping) or stopping.is_set():
+                return
+        self.timeouts.append(pending)
 
     def released(self, frame_seq: int) -> None:
         self.pending = frame_seq

@@ -8,9 +8,10 @@ given. A torn or damaged file is replayed as far as it is readable, then reporte
 
 In lockstep the tracker is started from the recording's own first ``TargetInit`` (``keys.target_init``,
 usually re-id's after enrolment): it is sent just before the frame it names, and its recorded copy
-is not sent again. Until the tracker answers a first frame (or is given that target) a frame waits
-only ``lockstep_startup_wait_s``: a tracker without a target answers nothing. If it has answered
-nothing for a second and the recording holds no target, the replay says so and how to give one.
+is not sent again; the frames before it wait only ``lockstep_startup_wait_s`` (a tracker without a
+target answers nothing). A recording without a target: if the tracker answers nothing for a second,
+the replay says so and how to give one (each frame still waits ``lockstep_timeout_s`` for it: a
+tracker started from ground truth or a box may take that long to start).
 
 Recordings of both layouts are replayed (``shared.recording.mcapread``): the raw one sends the
 recorded bytes, the Foxglove one the messages rebuilt from it. A file with a channel of a foreign
@@ -65,8 +66,7 @@ class ReplaySettings(BaseModel):
     lockstep_timeout_s: float = Field(
         default=5.0, gt=0, description="lockstep: give up waiting for an answer after this")
     lockstep_startup_wait_s: float = Field(
-        default=0.1, gt=0, description="lockstep: wait per frame until the tracker first answers or is given "
-                                       "the recording's target")
+        default=0.1, gt=0, description="lockstep: wait per frame while the tracker cannot answer (no target yet)")
     wait_subscribers_s: float = Field(
         default=10.0, ge=0, description="wait this long for subscribers before the first message")
     exclude_keys: tuple[str, ...] = Field(default=(), description="recorded keys not to replay, comma separated",
@@ -170,6 +170,11 @@ def _wait_for_subscribers(bus: ZenohBus | MemoryBus, channels: dict[str, str], t
                 log.warning("no subscriber for %s after %.1f s; replaying anyway", key, timeout)
 
 
+def _say_no_target(init_key: str) -> None:
+    log.warning("lockstep: the tracker has answered no frame in %.0f s: it has no target, and this recording "
+                "holds no TargetInit on %s; %s", NO_ANSWER_WARN_S, init_key, HOW_TO_GIVE_A_TARGET)
+
+
 def run_replay(bus: ZenohBus | MemoryBus, settings: ReplaySettings, stopping: threading.Event,
                counters: Counters) -> int:
     missing = [p for p in settings.files if not p.is_file()]
@@ -187,17 +192,17 @@ def run_replay(bus: ZenohBus | MemoryBus, settings: ReplaySettings, stopping: th
         return 2
     channels = {k: s for k, s in scanned.replayable.items() if k not in excluded}
     acks = Acks()
-    lockstep = Lockstep(acks, settings.lockstep_timeout_s, settings.lockstep_startup_wait_s)
     timing = OriginalTiming(settings.rate)
     init_key = bus.keys.target_init.key
     target = first_target_init(settings.files, init_key) if settings.lockstep and init_key in channels else None
+    lockstep = Lockstep(acks, settings.lockstep_timeout_s, settings.lockstep_startup_wait_s, NO_ANSWER_WARN_S,
+                        on_silence=None if target is not None else lambda: _say_no_target(init_key))
     if target is not None:
+        lockstep.target_frame = target.frame_seq
         log.info("lockstep: the tracker starts from the recording's TargetInit (%s) for frame %d",
                  target.source, target.frame_seq)
     readers: list[RecordingReader] = []
     sent = 0
-    first_frame_s: float | None = None
-    said_no_target = False
     with bus.subscribe(bus.keys.tracks, lambda track: acks.ack(track.frame_seq)) if settings.lockstep else ExitStack():
         _wait_for_subscribers(bus, channels, settings.wait_subscribers_s)
         for message in _messages(settings.files, readers):
@@ -208,7 +213,10 @@ def run_replay(bus: ZenohBus | MemoryBus, settings: ReplaySettings, stopping: th
             if target is not None and message.key == init_key and message.log_time_ns == target.log_time_ns:
                 continue  # the recording's target, already sent before its frame
             is_frame = message.schema_name == FRAME_TYPE
-            if not settings.lockstep:
+            if settings.lockstep:
+                if is_frame:
+                    lockstep.before_frame(stopping)
+            else:
                 delay = timing.due(message.log_time_ns) - time.monotonic()
                 if delay > 0 and stopping.wait(delay):
                     break
@@ -218,20 +226,10 @@ def run_replay(bus: ZenohBus | MemoryBus, settings: ReplaySettings, stopping: th
                 counters.rejected += 1
                 log.error("replay: undecodable %s on %s skipped: %s", message.schema_name, message.key, error)
                 continue
-            if settings.lockstep and is_frame:
-                lockstep.before_frame(stopping)
-                first_frame_s = time.monotonic() if first_frame_s is None else first_frame_s
-                if target is not None and not target.sent and peek_int(payload, "seq") >= target.frame_seq:
-                    bus.put_raw(init_key, target.payload)
-                    target.sent = True
-                    lockstep.engage()
-                    sent += 1
-                elif target is None and not said_no_target and not lockstep.engaged \
-                        and time.monotonic() - first_frame_s >= NO_ANSWER_WARN_S:
-                    said_no_target = True
-                    log.warning("lockstep: the tracker has answered no frame in %.0f s: it has no target, and "
-                                "this recording holds no TargetInit on %s; %s", NO_ANSWER_WARN_S, init_key,
-                                HOW_TO_GIVE_A_TARGET)
+            if is_frame and target is not None and not target.sent and peek_int(payload, "seq") >= target.frame_seq:
+                bus.put_raw(init_key, target.payload)  # target is only set in lockstep
+                target.sent = True
+                sent += 1
             bus.put_raw(message.key, payload)
             sent += 1
             counters.frames_out += 1
