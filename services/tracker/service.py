@@ -206,7 +206,6 @@ class TrackerService:
         frame = self._frames.get(self.settings.poll_timeout_s if timeout is None else timeout)
         if frame is None:
             return None
-        self._collect_events()  # an init that came while we waited applies to this very frame
         received = self._clock()
         self.rt.counters.frames_in += 1
         self._count_gap(frame.seq)
