@@ -37,7 +37,9 @@ class WatchdogSettings(BaseModel):
 
     model_config = ConfigDict(frozen=True, extra="forbid")
 
-    health_timeout_s: float = Field(default=1.0, gt=0.0, description="no Health this long -> silent, s")
+    health_timeout_s: float = Field(
+        default=0.8, gt=0.0, description="no Health this long -> silent, s (Health comes every 0.25 s; at 1.0 s a "
+        "SIGSTOPped service was restarted 2.08-2.10 s after the signal on a loaded 2-core machine, over the 2 s goal)")
     stall_s: float = Field(
         default=3.0, gt=0.0, description="progress unchanged this long while inputs arrive -> stalled, s")
     min_stalled_inputs: int = Field(
@@ -45,7 +47,8 @@ class WatchdogSettings(BaseModel):
     first_health_s: float = Field(
         default=60.0, gt=0.0, description="a started process must publish its first Health within this, s")
     router_timeout_s: float = Field(
-        default=1.5, gt=0.0, description="no Health from any service this long -> the router hangs, s")
+        default=1.2, gt=0.0, description="no Health from any service this long -> the router hangs, s (1.5 s "
+        "restarted a SIGSTOPped router 2.08 s after the signal, over the 2 s goal)")
     reconnect_grace_s: float = Field(
         default=3.0, gt=0.0,
         description="after a restarted router passes the first Health, time the others get to report again, s")

@@ -5,8 +5,8 @@ from __future__ import annotations
 from shared.schemas import Health
 from shared.watchdog import ROUTER, HealthWatch, Watchdog, WatchdogSettings
 
-SETTINGS = WatchdogSettings(health_timeout_s=1.0, stall_s=1.5, min_stalled_inputs=3, first_health_s=10.0,
-                            reconnect_grace_s=3.0)
+SETTINGS = WatchdogSettings(health_timeout_s=1.0, router_timeout_s=1.5, stall_s=1.5, min_stalled_inputs=3,
+                            first_health_s=10.0, reconnect_grace_s=3.0)
 
 
 def health(seq: int, progress: int, inputs: int, service: str = "tracker", state: str = "running") -> Health:
