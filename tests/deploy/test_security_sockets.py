@@ -50,7 +50,8 @@ def test_the_default_launch_listens_on_loopback_only_and_services_nowhere(
         stray = {pid: listening_sockets(pid) for pid in every if pid not in pids.values()}
     assert [str(s) for s in found["router"]] == [f"tcp 127.0.0.1:{free_port}"], found["router"]
     assert {name: sockets for name, sockets in found.items() if name != "router" and sockets} == {}
-    assert {pid: sockets for pid, sockets in stray.items() if sockets} == {}
+    # the viewer (the sim profile starts it) serves its page and Foxglove on loopback only
+    assert all(s.address.is_loopback for sockets in stray.values() for s in sockets), stray
 
 
 def test_services_started_by_hand_with_only_connect_listen_nowhere(tmp_path: Path, free_port: int) -> None:
