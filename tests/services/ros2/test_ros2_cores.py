@@ -120,11 +120,11 @@ def test_reject_tally_counts_and_logs_once_per_kind(caplog):
 def test_settings_from_flags_then_environment_then_defaults():
     from services.ros2.__main__ import NODE
     from shared.node import settings_of
-    argv = ["--wire", "bridge", "--cmd-vel-stamped", "--ros-connect", "tcp/10.0.0.2:7447"]
+    argv = ["--wire", "bridge", "--cmd-vel-stamped", "--ros-connect", "tcp/robot1.local:7447"]
     env = {"HF_ROS2_WIRE": "rmw_zenoh", "HF_ROS2_DOMAIN_ID": "7", "HF_ROS2_NAMESPACE": "/robot1",
            "HF_ROS2_COLOUR_COMPRESSED": "yes"}
     settings = settings_of(NODE, argv, env)
-    assert (settings.wire, settings.cmd_vel_stamped, settings.ros_connect) == ("bridge", True, ("tcp/10.0.0.2:7447",))
+    assert (settings.wire, settings.cmd_vel_stamped, settings.ros_connect) == ("bridge", True, ("tcp/robot1.local:7447",))
     assert (settings.domain_id, settings.namespace, settings.colour_compressed) == (7, "/robot1", True)
     defaults = settings_of(NODE, [], {})
     assert (defaults.base_frame, defaults.odom_frame, defaults.map_frame) == ("base_link", "odom", "map")
