@@ -48,7 +48,7 @@ def from_flags(*argv: str, env: dict[str, str] | None = None) -> BusSettings:
 @pytest.fixture(scope="module")
 def bundle(tmp_path_factory: pytest.TempPathFactory) -> Path:
     out = tmp_path_factory.mktemp("bundle") / "robot1"
-    make_bundle(BundleRequest(out=out, hosts=("localhost", "robot1.local", "robot1.lan")))
+    make_bundle(BundleRequest(out=out, hosts=("localhost", "robot1.local", "127.0.0.2")))
     return out
 
 
@@ -170,7 +170,7 @@ def test_the_bundle_is_a_ca_a_router_and_one_private_folder_per_role(bundle: Pat
     router.verify_directly_issued_by(ca)
     names = router.extensions.get_extension_for_class(x509.SubjectAlternativeName).value
     assert names.get_values_for_type(x509.DNSName) == ["localhost", "robot1.local"]
-    assert [str(a) for a in names.get_values_for_type(x509.IPAddress)] == ["192.168.1.20", "127.0.0.1", "::1"]
+    assert [str(a) for a in names.get_values_for_type(x509.IPAddress)] == ["127.0.0.2", "127.0.0.1", "::1"]
     for role in CLIENT_ROLES:
         certificate = x509.load_pem_x509_certificate((bundle / role / f"{role}.pem").read_bytes())
         certificate.verify_directly_issued_by(ca)

@@ -124,7 +124,8 @@ def test_settings_from_flags_then_environment_then_defaults():
     env = {"HF_ROS2_WIRE": "rmw_zenoh", "HF_ROS2_DOMAIN_ID": "7", "HF_ROS2_NAMESPACE": "/robot1",
            "HF_ROS2_COLOUR_COMPRESSED": "yes"}
     settings = settings_of(NODE, argv, env)
-    assert (settings.wire, settings.cmd_vel_stamped, settings.ros_connect) == ("bridge", True, ("tcp/robot1.local:7447",))
+    assert (settings.wire, settings.cmd_vel_stamped) == ("bridge", True)
+    assert settings.ros_connect == ("tcp/robot1.local:7447",)
     assert (settings.domain_id, settings.namespace, settings.colour_compressed) == (7, "/robot1", True)
     defaults = settings_of(NODE, [], {})
     assert (defaults.base_frame, defaults.odom_frame, defaults.map_frame) == ("base_link", "odom", "map")
