@@ -12,14 +12,27 @@ import logging
 import sys
 from pathlib import Path
 
+from pydantic import BaseModel, ConfigDict, Field
+
 from lab.report.build import build_report
 from lab.report.loading import UnusableRecording, check_usable
 from lab.report.metrics import Metrics, MetricSettings
 from lab.report.table import markdown_table
 from services.pose.routemap import MapOutline
-from shared.camera_args import add_camera_arguments, camera_from_args
+from shared.cli import add_model_arguments, model_flags, model_from_args
+from shared.geometry import CameraMount, kinect_intrinsics
+from shared.schemas import CameraIntrinsics
 
 log = logging.getLogger("humanfollow.report")
+
+
+class CameraModel(BaseModel):
+    """The camera the recording was made with: the same flags as ``motion`` and ``pose``."""
+
+    model_config = ConfigDict(frozen=True, extra="forbid")
+
+    intrinsics: CameraIntrinsics = Field(default_factory=kinect_intrinsics, description="colour camera pinhole model")
+    mount: CameraMount = Field(default_factory=CameraMount, description="camera-to-base extrinsics")
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -34,7 +47,7 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--robot-pose-key", action="append", default=[],
                         help="robot poses from this key only (default: every robot_pose channel)")
     parser.add_argument("--log-level", default="INFO")
-    add_camera_arguments(parser)
+    add_model_arguments(parser, CameraModel, "HF_REPORT", title="camera")
     return parser
 
 
@@ -52,8 +65,9 @@ def scenario_outline(name: str) -> MapOutline | None:
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     logging.basicConfig(level=args.log_level.upper(), format="%(asctime)s %(levelname)s %(name)s: %(message)s")
-    intrinsics, mount = camera_from_args(args)
-    settings = MetricSettings(follow_distance_m=args.follow_distance, intrinsics=intrinsics, mount=mount)
+    camera = model_from_args(CameraModel, model_flags(CameraModel, "HF_REPORT"), args)
+    settings = MetricSettings(follow_distance_m=args.follow_distance, intrinsics=camera.intrinsics,
+                              mount=camera.mount)
     from services.pose.mapfile import load_outline
 
     fixed_outline = load_outline(args.map) if args.map else None
