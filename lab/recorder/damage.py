@@ -25,6 +25,8 @@ class Survival:
     problems: int
     intact_frames: int = 0
     kept_frames: int = 0
+    depth_lost: int = 0
+    """frames read without their depth image (its chunk destroyed; counted in ``kept_frames``)"""
 
     @property
     def share(self) -> float:
@@ -38,12 +40,12 @@ class Survival:
 
 def decodable_messages(path: Path) -> tuple[int, int]:
     """(bus messages that decode, problems reported) of a recording."""
-    kept, _frames, problems = _count(path)
+    kept, _frames, problems, _lost = _count(path)
     return kept, problems
 
 
-def _count(path: Path) -> tuple[int, int, int]:
-    """(bus messages that decode, of which frames, problems reported)."""
+def _count(path: Path) -> tuple[int, int, int, int]:
+    """(bus messages that decode, of which frames, problems reported, frames without their lost depth)."""
     reader = RecordingReader(path)
     kept = frames = 0
     for message in reader:
@@ -53,7 +55,7 @@ def _count(path: Path) -> tuple[int, int, int]:
             continue
         kept += 1
         frames += message.schema_name == "rgbd_frame"
-    return kept, frames, len(reader.damage)
+    return kept, frames, len(reader.damage), reader.frames_depth_lost
 
 
 def flip_bytes(data: bytes, flips: int, seed: int) -> bytes:
@@ -71,8 +73,8 @@ def survival(path: Path, flips: int, seed: int, intact: tuple[int, int] | None =
     with tempfile.TemporaryDirectory() as folder:
         copy = Path(folder) / path.name
         copy.write_bytes(flip_bytes(path.read_bytes(), flips, seed))
-        kept, frames, problems = _count(copy)
-    return Survival(intact[0], kept, problems, intact[1], frames)
+        kept, frames, problems, depth_lost = _count(copy)
+    return Survival(intact[0], kept, problems, intact[1], frames, depth_lost)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -87,7 +89,8 @@ def main(argv: list[str] | None = None) -> int:
         result = survival(args.recording, args.flips, seed, intact)
         worst = min(worst, result.share)
         print(f"{args.recording} seed {seed}: {result.kept} of {result.intact} messages read "
-              f"({result.share:.2%}); frames {result.kept_frames} of {result.intact_frames}, other messages "
+              f"({result.share:.2%}); frames {result.kept_frames} of {result.intact_frames} "
+              f"({result.depth_lost} without their depth image), other messages "
               f"{result.share_without_frames:.2%}; {result.problems} problems reported")
     print(f"worst: {worst:.2%}")
     return 0

@@ -44,7 +44,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--color", choices=("jpeg", "rgb8"), default="jpeg")
     parser.add_argument("--jpeg-quality", type=int, default=75)
     parser.add_argument("--depth", choices=("16UC1", "png"), default="16UC1")
-    parser.add_argument("--compression-level", type=int, default=6, help="zstd level of the chunks (0 = 3)")
+    parser.add_argument("--compression-level", type=int,
+                        default=WriterSettings.model_fields["compression_level"].default,
+                        help="zstd level of the chunks (default %(default)s; 0 = zstd's default, 3)")
     args = parser.parse_args(argv)
     settings = WriterSettings(path=args.target, codec=args.codec, color=args.color, jpeg_quality=args.jpeg_quality,
                               depth=args.depth, compression_level=args.compression_level)

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import logging
+import os
 from collections.abc import Sequence
 
 from services.recorder.service import RecorderSettings, run_recorder
@@ -10,6 +12,8 @@ from shared.runtime import ServiceRuntime
 
 
 def _run(rt: ServiceRuntime, settings: RecorderSettings) -> int:
+    if settings.niceness and hasattr(os, "nice"):
+        logging.getLogger("humanfollow.recorder").info("running at niceness +%d", os.nice(settings.niceness))
     return run_recorder(rt.bus, settings, rt.stopping, rt.counters)
 
 

@@ -37,7 +37,15 @@ class RecorderSettings(BaseModel):
     key_exprs: tuple[str, ...] = Field(
         default=(), description="Zenoh key expressions, comma separated (empty = everything of the robot)",
         json_schema_extra={"cli_name": "keys"})
-    queue_size: int = Field(default=512, gt=0, description="messages buffered between the bus and the disk")
+    queue_size: int = Field(
+        default=2048, gt=0,
+        description="messages buffered between the bus and the disk (about 25 a frame: 2048 hold ~5 s of "
+                    "15 Hz frames, ~120 MB, so a loaded machine's slow compression drops nothing)")
+    niceness: int = Field(
+        default=0, ge=0, le=19,
+        description="run below the control loop's CPU priority (a Unix nice increment), so compressing frames "
+                    "never delays the tracker or motion on a CPU-bound robot; the queue must then absorb the "
+                    "lag (at +5 and load 14 on 2 cores a 1200-frame run dropped 316 messages); 0 = same priority")
 
 
 class Intake:

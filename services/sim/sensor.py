@@ -1,7 +1,14 @@
-"""Kinect-like sensor effects: depth noise, holes at depth edges, a valid range, colour grain.
+"""Kinect-like sensor effects: depth noise, a disparity grid, holes at depth edges, a valid range, colour grain.
 
 Depth noise is Gaussian with sigma = ``sigma_per_m2 * z**2`` (the classic structured-light
-model, ~1.5 mm at 1 m, ~24 mm at 4 m). Pixels next to a depth discontinuity read 0 with
+model, ~1.5 mm at 1 m, ~24 mm at 4 m). The reading then snaps to the sensor's disparity grid: a
+structured-light or stereo camera measures disparity in sub-pixel steps and reports
+``z = disparity_resolution / n`` for a whole ``n``, so its depth steps grow with ``z**2`` (Kinect:
+2.9 mm at 1 m, 46 mm at 4 m, about 7 cm at 5 m, as Khoshelham & Elberink 2012 measured). Real
+depth streams therefore hold few distinct values per distance, which is also why they compress
+well; a simulator without the grid would overstate the entropy of its recordings.
+
+Pixels next to a depth discontinuity read 0 with
 probability ``edge_hole_probability``; readings outside [min_range_m, max_range_m] read 0.
 Random fields come from banks drawn once from the seed and sampled at a random offset per frame,
 so a frame costs no fresh random numbers beyond two integers and stays deterministic.
@@ -24,6 +31,10 @@ class SensorSettings(BaseModel):
     sigma_per_m2: float = Field(default=1.5e-3, ge=0, description="depth sigma = this * z^2 (m)")
     min_range_m: float = Field(default=0.5, gt=0, description="closer readings are 0")
     max_range_m: float = Field(default=4.5, gt=0, description="farther readings are 0")
+    disparity_resolution: float = Field(
+        default=348.0, ge=0,
+        description="readings lie on z = this / n (m) for whole n: focal length (580 px) x baseline "
+                    "(0.075 m) x sub-pixel steps (8), Kinect's; 0 = no grid")
     edge_jump_m: float = Field(default=0.08, gt=0, description="3x3 depth spread that counts as an edge")
     edge_hole_probability: float = Field(default=0.6, ge=0, le=1, description="edge pixel -> 0")
     dropout_probability: float = Field(default=0.002, ge=0, le=1, description="any pixel -> 0")
@@ -70,10 +81,22 @@ class Sensor:
                                self._window(self.dropout_bank, offsets[1]))
         valid = cv2.subtract(valid, holes)
         noise = cv2.multiply(cv2.multiply(z, z), self._window(self.noise_bank, offsets[0]))
-        millimetres = cv2.addWeighted(z, 1000.0, noise, 1000.0, 0.0, dtype=cv2.CV_16U)   # rounds, >= 0
+        if s.disparity_resolution > 0:
+            millimetres = self._on_disparity_grid(cv2.add(z, noise))
+        else:
+            millimetres = cv2.addWeighted(z, 1000.0, noise, 1000.0, 0.0, dtype=cv2.CV_16U)   # rounds, >= 0
         out = np.zeros((self.height, self.width), np.uint16)
         cv2.copyTo(millimetres, valid, out)
         return out
+
+    def _on_disparity_grid(self, z_m: np.ndarray) -> np.ndarray:
+        """Noisy depth (float32 m) -> the nearest reading on the disparity grid (uint16 mm).
+
+        OpenCV rounds on conversion and gives 0 for a division by 0, so a zero step reads 0.
+        """
+        resolution = self.settings.disparity_resolution
+        steps = cv2.divide(resolution, z_m, dtype=cv2.CV_32S)
+        return cv2.divide(1000.0 * resolution, steps.astype(np.float32), dtype=cv2.CV_16U)
 
     def colour(self, packed: np.ndarray, rng: np.random.Generator) -> np.ndarray:
         """Packed colours (H, W) uint32 -> (H, W, 3) uint8 RGB with sensor grain."""

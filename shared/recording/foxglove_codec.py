@@ -36,10 +36,9 @@ ColorFormat = Literal["jpeg", "rgb8"]
 DepthFormat = Literal["png", "16UC1"]
 PNG_DEPTH = [cv2.IMWRITE_PNG_COMPRESSION, 1, cv2.IMWRITE_PNG_FILTER, cv2.IMWRITE_PNG_FILTER_SUB,
              cv2.IMWRITE_PNG_STRATEGY, cv2.IMWRITE_PNG_STRATEGY_RLE]
-"""Measured on ./run demo's depth (640x480, the simulator's noise), per frame: turn_and_fast
-154 KB in 4.9 ms CPU against 179 KB in 3.2 ms for zstd (level 3) of the raw 16UC1 image;
-distractor 246 KB against 333 KB. The SUB filter predicts each pixel from its left neighbour,
-which zstd alone cannot do; higher zlib levels and the other filters gained nothing."""
+"""For ``--depth png``: the SUB filter predicts each pixel from its left neighbour, which zstd
+alone cannot do; higher zlib levels and the other filters gained nothing (measured on the
+simulator's depth before it had a disparity grid; sizes and the default in docs/recordings.md)."""
 FRAME_TYPE = "rgbd_frame"
 COLOR, DEPTH, CALIBRATION = "color", "depth", "calibration"
 _ARRAY_FIELDS = ("rgb", "depth")
@@ -245,36 +244,62 @@ def _raw_array(image: Any, dtype: np.dtype | type, channels: int) -> np.ndarray:
 
 
 class FrameAssembler:
-    """Joins a frame's JSON metadata and its images (decoded lazily) back into an ``RGBDFrame``."""
+    """Joins a frame's JSON metadata and its images (decoded lazily) back into an ``RGBDFrame``.
+
+    A frame whose depth image was lost (its chunk destroyed) while its metadata and colour image
+    arrived is not thrown away: when the next frame of its key starts, or the file ends, it is
+    handed out without its depth (``depth_lost``), as a camera without depth would send it.
+    """
 
     def __init__(self) -> None:
         self._pending: dict[str, dict[str, Any]] = {}
         self.incomplete = 0
-        """frames whose parts did not all arrive (a damaged chunk)"""
+        """frames whose metadata or colour image did not arrive (a damaged chunk): skipped"""
+        self.depth_lost = 0
+        """frames handed out without the depth image they had (a damaged chunk)"""
 
-    def meta(self, key: str, data: bytes) -> None:
-        if key in self._pending:
-            self.incomplete += 1
+    def meta(self, key: str, data: bytes) -> tuple[str, dict[str, Any]] | None:
+        """Start a frame; returns the previous frame of ``key`` if only its depth image was missing."""
+        previous = self._pending.pop(key, None)
         try:
             meta = json.loads(data)
         except ValueError:
+            meta = None
             self.incomplete += 1
-            self._pending.pop(key, None)
-            return
-        self._pending[key] = {"meta": meta}
+        if meta is not None:
+            self._pending[key] = {"meta": meta}
+        return self._without_depth(key, previous)
 
-    def part(self, key: str, part: str, image: Any) -> tuple[str, dict[str, Any]] | None:
-        """Add an image; returns (key, parts) once the frame is whole."""
+    def part(self, key: str, part: str, image: Any,
+             record: tuple[int, int] = (0, 0)) -> tuple[str, dict[str, Any]] | None:
+        """Add an image (``record``: its MCAP log time and sequence, kept from the colour image);
+        returns (key, parts) once the frame is whole."""
         frame = self._pending.get(key)
         if frame is None or stamp_of(image.timestamp) != frame["meta"].get("stamp_ns"):
             self.incomplete += 1
             return None
         frame[part] = image
+        if part == COLOR:
+            frame["record"] = record
         needs_depth = bool(frame["meta"].get("has_depth"))
         if COLOR in frame and (DEPTH in frame or not needs_depth):
             del self._pending[key]
             return key, frame
         return None
+
+    def finish(self) -> list[tuple[str, dict[str, Any]]]:
+        """At the end of the file: the frames that lost only their depth image (the rest are counted)."""
+        pending, self._pending = self._pending, {}
+        return [done for key, frame in pending.items() if (done := self._without_depth(key, frame)) is not None]
+
+    def _without_depth(self, key: str, frame: dict[str, Any] | None) -> tuple[str, dict[str, Any]] | None:
+        if frame is None:
+            return None
+        if COLOR not in frame:
+            self.incomplete += 1
+            return None
+        self.depth_lost += 1
+        return key, frame
 
 
 def build_frame(parts: dict[str, Any]) -> RGBDFrame:

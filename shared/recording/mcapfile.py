@@ -6,11 +6,12 @@ Two layouts (``WriterSettings.codec``):
   recording (``shared.recording.foxglove_codec``: JSON messages with their JSON schema, JPEG or
   raw colour, lossless 16UC1 depth (or 16-bit PNG), camera calibration; ``foxglove_view``: box
   annotations, poses, transforms, routes). Written with foxglove-sdk's MCAP writer, zstd chunks
-  (level 6); each depth image gets a chunk of its own. Why 16UC1 and not the 12 % smaller PNG:
-  a flipped byte inside a PNG fails its CRC and loses the frame, one inside zstd's literals
-  changes one pixel (measured with ``lab.recorder.damage``: 200 flips lost 134 of 480 frames
-  as PNG, 35 as 16UC1). Every message reads
-  back exactly, except colour when it is JPEG.
+  (level 3, zstd's default: the recorder compresses live beside the tracker); each message (at
+  least each depth image) gets a chunk of its own, so damage to a chunk loses that message only
+  (for a depth image the reader passes its frame on without depth). Why 16UC1 and not PNG: a
+  flipped byte inside a PNG fails its CRC and loses the image, and PNG costs more CPU
+  (docs/recordings.md). Every message reads back exactly,
+  except colour when it is JPEG.
 - ``raw``: channel topic = the bus key, message encoding ``humanfollow-codec-N``, data = the
   payload bytes exactly as published (byte-exact replays and tests).
 
@@ -65,11 +66,16 @@ class WriterSettings(BaseModel):
         default="16UC1", description="foxglove codec: depth as 16UC1 (zstd chunks) or 16-bit PNG, both lossless")
     view_channels: bool = Field(
         default=True, description="foxglove codec: also write box annotations, poses, transforms and routes")
+    chunk_per_message: bool = Field(
+        default=True,
+        description="foxglove codec: every message in an MCAP chunk of its own, so damage loses one message; "
+                    "on a demo recording 3 % larger, and 200 flipped bytes keep 99.9 % of the messages "
+                    "instead of 98.9-99.9 % (depth images always get a chunk of their own)")
     chunk_size: int = Field(default=256 * 1024, gt=0, description="bytes buffered per MCAP chunk before it is written")
     flush_interval_s: float = Field(default=0.05, gt=0, description="max age of unflushed data (lost on SIGKILL)")
     compression: Literal["auto", "none", "zstd", "lz4"] = Field(
         default="auto", description="chunk compression (auto: zstd for foxglove, none for raw)")
-    compression_level: int = Field(default=6, ge=0, le=19,
+    compression_level: int = Field(default=3, ge=0, le=19,
                                    description="foxglove codec: zstd level of the chunks (0 = zstd's default, 3)")
     max_bytes: int = Field(default=0, ge=0, description="start a new file after this many bytes (0 = never)")
     max_duration_s: float = Field(default=0.0, ge=0, description="start a new file after this long (0 = never)")
@@ -178,7 +184,7 @@ class _FoxgloveFile:
         if self.settings.view_channels:
             items += self._view.items(key, message, log_time_ns)
         for item in items:
-            isolate = item.topic.endswith("/" + fx.DEPTH)
+            isolate = self.settings.chunk_per_message or item.topic.endswith("/" + fx.DEPTH)
             if isolate:
                 self.flush()  # a depth image in a chunk of its own: damage to it loses that frame only
             self._log(item)

@@ -129,6 +129,8 @@ class RecordingReader:
         self.complete = False
         self.mcap_messages = 0
         """MCAP message records read (a frame is several)"""
+        self.frames_depth_lost = 0
+        """frames read without their depth image (it was in a damaged chunk)"""
 
     def __iter__(self) -> Iterator[RecordedMessage]:
         self.damage, self.foreign, self.complete, self.mcap_messages = [], set(), False, 0
@@ -143,8 +145,14 @@ class RecordingReader:
             self._frames = fx.FrameAssembler()
             self._protobuf = DecoderFactory()
             yield from self._scan(stream)
+            for key, parts in self._frames.finish():
+                yield self._frame(key, parts)
         if self._frames.incomplete:
             self._damaged(-1, f"{self._frames.incomplete} frame(s) with a missing part were skipped")
+        self.frames_depth_lost = self._frames.depth_lost
+        if self._frames.depth_lost:
+            self._damaged(-1, f"{self._frames.depth_lost} frame(s) read without their depth image "
+                              "(it was in a damaged chunk)")
 
     def _read_summary(self, stream: Any) -> None:
         """Schemas and channels from the summary section, if the footer and summary are readable."""
@@ -241,8 +249,8 @@ class RecordingReader:
             return self._yield(channel.topic, name, record, record.publish_time, raw=record.data)
         if channel.message_encoding == "json" and name in MESSAGE_TYPES:
             if name == fx.FRAME_TYPE:
-                self._frames.meta(channel.topic, record.data)
-                return None
+                depthless = self._frames.meta(channel.topic, record.data)
+                return None if depthless is None else self._frame(*depthless)
             data = record.data
             return self._yield(channel.topic, name, record, _json_stamp(data),
                                build=lambda: fx.from_json(name, data))
@@ -255,16 +263,19 @@ class RecordingReader:
             except Exception as error:  # noqa: BLE001 - protobuf's DecodeError is not exported stably
                 self._damaged(offset, f"undecodable {name} on {channel.topic}: {error}")
                 return None
-            done = self._frames.part(key, part, image)
-            if done is None:
-                return None
-            parts = done[1]
-            return self._yield(key, fx.FRAME_TYPE, record, int(parts["meta"].get("stamp_ns", 0)),
-                               build=lambda: fx.build_frame(parts))
+            done = self._frames.part(key, part, image, (record.log_time, record.sequence))
+            return None if done is None else self._frame(*done)
         if channel.topic not in self.foreign and channel.message_encoding not in ("json", "protobuf"):
             self.foreign.add(channel.topic)
             self._damaged(offset, f"foreign message encoding {channel.message_encoding!r} on {channel.topic}")
         return None
+
+    def _frame(self, key: str, parts: dict[str, Any]) -> RecordedMessage:
+        """An assembled frame, timed by its colour image's record."""
+        log_time, sequence = parts["record"]
+        self._count += 1
+        return RecordedMessage(key, fx.FRAME_TYPE, log_time, int(parts["meta"].get("stamp_ns", 0)), sequence,
+                               None, lambda: fx.build_frame(parts))
 
     def _yield(self, key: str, name: str, record: Message, stamp: int, raw: bytes | None = None,
                build: Callable[[], BusMessage] | None = None) -> RecordedMessage:

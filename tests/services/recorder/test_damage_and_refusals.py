@@ -65,13 +65,15 @@ def rendered(tmp_path_factory) -> Path:
 @pytest.mark.parametrize("seed", [1, 2])
 def test_two_hundred_flipped_bytes_keep_99_percent_of_the_messages(rendered, seed) -> None:
     """A flip inside zstd's literals changes one depth pixel: the frame is kept and the chunk's CRC
-    mismatch reported; a flip that breaks a chunk loses what it held (a depth image has a chunk of
-    its own); the summary's channels keep every later message readable."""
+    mismatch reported; a flip that breaks a chunk loses what it held: a depth image has a chunk of
+    its own, so its frame is read without depth (counted and reported); the summary's channels keep
+    every later message readable."""
     intact = _intact(rendered)
     result = survival(rendered, FLIPS, seed, intact)
     assert result.problems, "the damage went unreported"
     assert result.share >= 0.99, f"{result.kept} of {result.intact} messages read ({result.share:.1%})"
     assert result.share_without_frames >= 0.99, result
+    assert 0 < result.depth_lost <= result.kept_frames, result
 
 
 _INTACT: dict[Path, tuple[int, int]] = {}

@@ -115,8 +115,14 @@ def test_jpeg_colour_is_close_and_a_missing_part_is_counted() -> None:
     rebuilt = fx.build_frame(assembler.part("k", fx.DEPTH, parts[fx.DEPTH])[1])
     assert np.abs(rebuilt.rgb.astype(int) - smooth.rgb).mean() < 2.0
     assembler.meta("k", items[0].message)
-    assembler.meta("k", items[0].message)  # the first one's images never came
+    assert assembler.meta("k", items[0].message) is None  # the first one's images never came
     assert assembler.incomplete == 1
+    assert assembler.part("k", fx.COLOR, parts[fx.COLOR], (7, 3)) is None  # its depth image was lost
+    key, depthless = assembler.meta("k", items[0].message)
+    assert key == "k" and depthless["record"] == (7, 3) and assembler.depth_lost == 1
+    assert fx.build_frame(depthless).depth is None
+    assert assembler.part("k", fx.COLOR, parts[fx.COLOR]) is None
+    assert [k for k, _ in assembler.finish()] == ["k"] and assembler.depth_lost == 2
 
 
 def test_malformed_parts_are_decode_errors() -> None:
