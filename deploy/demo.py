@@ -50,6 +50,8 @@ class DemoSettings(BaseModel):
     launcher_timeout_s: float = Field(gt=0, description="longest a scenario may take, wall clock")
     view: bool = Field(default=False, description="also start the viewer (page and Foxglove server, loopback)")
     show_logs: bool = Field(default=False, description="services' logs on the terminal, not in a file per scenario")
+    duration_s: float | None = Field(default=None, gt=0,
+                                     description="sim seconds of each scenario; None: the scenario's own length")
 
     def log_file(self, scenario: str) -> Path | None:
         return None if self.show_logs else self.report_dir / scenario / "services.log"
@@ -95,6 +97,8 @@ def run_scenario(settings: DemoSettings, scenario: str) -> tuple[ScenarioOutcome
         "--param", f"out={recording}", "--set", f"reid.gallery={gallery}",
         "--extra", f"sim=--{settings.pacing} --contact-sheet {folder / 'camera.png'}",
     ]
+    if settings.duration_s is not None:  # a short run (the docs test): the scenario's first seconds
+        command += ["--set", f"sim.duration-s={settings.duration_s}"]
     if not settings.view:
         command += ["--skip", "viewer"]
     log = settings.log_file(scenario)
@@ -152,11 +156,14 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--show-logs", action="store_true",
                         help="show the services' logs live on the terminal (default: a services.log "
                              "file in each scenario's report folder)")
+    parser.add_argument("--duration-s", type=float, default=None,
+                        help="play only the first S sim seconds of each scenario (a quick check)")
     args = parser.parse_args(argv)
     logging.basicConfig(level=logging.INFO, format="%(asctime)s demo %(levelname)s: %(message)s")
     settings = DemoSettings(scenarios=tuple(args.scenarios or SCENARIOS), report_dir=args.report,
                             seed=args.seed, port=args.port, pacing=args.pacing,
-                            launcher_timeout_s=args.timeout, view=args.view, show_logs=args.show_logs)
+                            launcher_timeout_s=args.timeout, view=args.view, show_logs=args.show_logs,
+                            duration_s=args.duration_s)
     return run_demo(settings)
 
 
