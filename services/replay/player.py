@@ -114,3 +114,46 @@ class Lockstep:
 
     def released(self, frame_seq: int) -> None:
         self.pending = frame_seq
+
+
+class Progress:
+    """A line every ``every`` frames and a last one: how far, how fast, how long the tracker took.
+
+    ``waited_s`` is the time the replay spent waiting for the tracker's answers (lockstep) or for
+    the recording's own timing: the rest is reading and sending.
+    """
+
+    def __init__(self, total: int | None, every: int, start: float) -> None:
+        self.total = total
+        self.every = every
+        self.start = start
+        self.frames = 0
+        self.waited_s = 0.0
+        self._first_ns: int | None = None
+        self._last_ns = 0
+
+    def frame(self, stamp_ns: int, now: float) -> str | None:
+        """Count a frame sent (``stamp_ns``: its capture stamp); the progress line when one is due."""
+        self.frames += 1
+        self._first_ns = stamp_ns if self._first_ns is None else min(self._first_ns, stamp_ns)
+        self._last_ns = max(self._last_ns, stamp_ns)
+        if self.every <= 0 or self.frames % self.every or self.frames == self.total:
+            return None
+        of = f"/{self.total} ({100 * self.frames / self.total:.0f} %)" if self.total else ""
+        return f"frame {self.frames}{of} after {self._rate(now)}"
+
+    @property
+    def recorded_s(self) -> float:
+        """The recording's length: from its first frame's capture stamp to its last (sim time for the
+        simulator's frames, so a lockstep recording made on a loaded machine is not longer)."""
+        return 0.0 if self._first_ns is None else (self._last_ns - self._first_ns) / 1e9
+
+    def _rate(self, now: float) -> str:
+        elapsed = max(now - self.start, 1e-9)
+        return (f"{elapsed:.1f} s, {self.frames / elapsed:.1f} frames/s, "
+                f"{self.waited_s:.1f} s of it waiting ({self.waited_s / elapsed:.0%})")
+
+    def summary(self, now: float) -> str:
+        elapsed = now - self.start
+        ratio = f" ({elapsed / self.recorded_s:.2f}x its length)" if self.recorded_s > 0 else ""
+        return (f"{self.frames} frames of a {self.recorded_s:.1f} s recording in {self._rate(now)}{ratio}")

@@ -22,31 +22,28 @@ its topics could be this robot's keys, with payloads no service can trust.
 from __future__ import annotations
 
 import logging
-import struct
 import threading
 import time
 from collections.abc import Iterator
 from contextlib import ExitStack
-from dataclasses import dataclass, field
 from pathlib import Path
 
-from mcap.exceptions import McapError
-from mcap.reader import make_reader
 from pydantic import BaseModel, ConfigDict, Field
 
-from services.replay.player import Acks, Lockstep, OriginalTiming
+from services.replay.player import Acks, Lockstep, OriginalTiming, Progress
+from services.replay.readahead import ReadAhead
+from services.replay.scan import FRAME_TYPE, RecordedTarget, first_target_init, frame_total, scan_channels
 from shared.bus import ZenohBus
 from shared.codec import MESSAGE_TYPES, DecodeError
 from shared.keys import Topic
 from shared.membus import MemoryBus
 from shared.recording.mcapfile import RecordedMessage, RecordingReader
-from shared.recording.mcapread import RAW_ENCODING
 from shared.recording.peek import peek_int
 from shared.runtime import Counters
-from shared.schemas import TargetInit, TargetTrack
+from shared.schemas import TargetTrack
 
+__all__ = ["ReplaySettings", "first_target_init", "run_replay", "scan_channels"]
 log = logging.getLogger("humanfollow.replay")
-FRAME_TYPE = "rgbd_frame"
 NO_ANSWER_WARN_S = 1.0
 HOW_TO_GIVE_A_TARGET = (
     "give the tracker one: let re-id enrol the person (her face in view), or, with the replay profile, "
@@ -69,87 +66,10 @@ class ReplaySettings(BaseModel):
         default=0.1, gt=0, description="lockstep: wait per frame while the tracker cannot answer (no target yet)")
     wait_subscribers_s: float = Field(
         default=10.0, ge=0, description="wait this long for subscribers before the first message")
+    progress_every: int = Field(
+        default=100, ge=0, description="a progress line every this many frames (0 = only the last line)")
     exclude_keys: tuple[str, ...] = Field(default=(), description="recorded keys not to replay, comma separated",
                                           json_schema_extra={"cli_name": "exclude"})
-
-
-@dataclass(frozen=True)
-class Channels:
-    """What a recording holds: replayable bus keys (key -> message type) and foreign channels."""
-
-    replayable: dict[str, str]
-    foreign: list[str]
-
-
-def _kind(encoding: str, schema_name: str, schema_encoding: str) -> str:
-    """"bus" (a recorded bus message), "view" (a Foxglove image or derived channel) or "foreign"."""
-    if encoding == RAW_ENCODING:
-        return "bus"
-    if encoding == "json" and schema_name in MESSAGE_TYPES and schema_encoding == "jsonschema":
-        return "bus"
-    if encoding == "protobuf" and schema_name.startswith("foxglove.") and schema_encoding == "protobuf":
-        return "view"
-    return "foreign"
-
-
-def _summary_channels(path: Path) -> list[tuple[str, str, str, str]] | None:
-    """(topic, encoding, schema name, schema encoding) of a finished file's channels; None if torn."""
-    try:
-        with open(path, "rb") as stream:
-            summary = make_reader(stream).get_summary()
-    except (McapError, struct.error, ValueError, OSError):
-        return None
-    if summary is None:
-        return None
-    schemas = summary.schemas
-    return [(c.topic, c.message_encoding, getattr(schemas.get(c.schema_id), "name", ""),
-             getattr(schemas.get(c.schema_id), "encoding", "")) for c in summary.channels.values()]
-
-
-def scan_channels(files: tuple[Path, ...]) -> Channels:
-    """Every recorded channel (summary, else a scan of the messages), sorted into bus and foreign."""
-    replayable: dict[str, str] = {}
-    foreign: list[str] = []
-    for path in files:
-        found = _summary_channels(path)
-        if found is None:
-            reader = RecordingReader(path)
-            found = []
-            for message in reader:
-                found.append((message.key, RAW_ENCODING, message.schema_name, "jsonschema"))
-            found += [(topic, "?", "", "") for topic in sorted(reader.foreign)]
-        for topic, encoding, schema_name, schema_encoding in found:
-            kind = _kind(encoding, schema_name, schema_encoding)
-            if kind == "foreign":
-                foreign.append(f"{path}: {topic} ({encoding or 'no encoding'}, schema {schema_name or 'none'!r})")
-            elif kind == "bus":
-                replayable.setdefault(topic, schema_name)
-    return Channels(replayable, foreign)
-
-
-@dataclass
-class RecordedTarget:
-    """The recording's first TargetInit: sent just before the frame it names."""
-
-    frame_seq: int
-    source: str
-    payload: bytes
-    log_time_ns: int
-    sent: bool = field(default=False)
-
-
-def first_target_init(files: tuple[Path, ...], key: str) -> RecordedTarget | None:
-    """The first decodable ``TargetInit`` recorded on ``key`` (reading stops there)."""
-    for path in files:
-        for message in RecordingReader(path):
-            if message.key != key:
-                continue
-            try:
-                init = message.decode(TargetInit)
-                return RecordedTarget(init.frame_seq, init.source, message.payload, message.log_time_ns)
-            except DecodeError:
-                continue
-    return None
 
 
 def _messages(files: tuple[Path, ...], readers: list[RecordingReader]) -> Iterator[RecordedMessage]:
@@ -168,6 +88,18 @@ def _wait_for_subscribers(bus: ZenohBus | MemoryBus, channels: dict[str, str], t
             publisher = stack.enter_context(bus.publisher(Topic(key, MESSAGE_TYPES[channels[key]])))
             if not publisher.wait_for_subscribers(max(0.0, deadline - time.monotonic())):
                 log.warning("no subscriber for %s after %.1f s; replaying anyway", key, timeout)
+
+
+def _send(bus: ZenohBus | MemoryBus, key: str, payload: bytes, is_frame: bool, target: RecordedTarget | None,
+          init_key: str) -> int:
+    """Put one message (the recording's target first, before the frame it names); how many went out."""
+    sent = 0
+    if is_frame and target is not None and not target.sent and peek_int(payload, "seq") >= target.frame_seq:
+        bus.put_raw(init_key, target.payload)  # target is only set in lockstep
+        target.sent = True
+        sent += 1
+    bus.put_raw(key, payload)
+    return sent + 1
 
 
 def _say_no_target(init_key: str) -> None:
@@ -202,41 +134,49 @@ def run_replay(bus: ZenohBus | MemoryBus, settings: ReplaySettings, stopping: th
         log.info("lockstep: the tracker starts from the recording's TargetInit (%s) for frame %d",
                  target.source, target.frame_seq)
     readers: list[RecordingReader] = []
+    progress = Progress(frame_total(settings.files), settings.progress_every, time.monotonic())
     sent = 0
+
+    def keep(message: RecordedMessage) -> bool:
+        if message.key in excluded:
+            return False
+        # the recording's target is sent before its frame, not again in its recorded place
+        return target is None or message.key != init_key or message.log_time_ns != target.log_time_ns
+
     with bus.subscribe(bus.keys.tracks, lambda track: acks.ack(track.frame_seq)) if settings.lockstep else ExitStack():
         _wait_for_subscribers(bus, channels, settings.wait_subscribers_s)
-        for message in _messages(settings.files, readers):
-            if stopping.is_set():
-                break
-            if message.key in excluded:
-                continue
-            if target is not None and message.key == init_key and message.log_time_ns == target.log_time_ns:
-                continue  # the recording's target, already sent before its frame
-            is_frame = message.schema_name == FRAME_TYPE
-            if settings.lockstep:
-                if is_frame:
-                    lockstep.before_frame(stopping)
-            else:
-                delay = timing.due(message.log_time_ns) - time.monotonic()
-                if delay > 0 and stopping.wait(delay):
+        progress.start = time.monotonic()
+        with ReadAhead(_messages(settings.files, readers), keep) as ahead:
+            for message, payload in ahead:
+                if stopping.is_set():
                     break
-            try:
-                payload = message.payload
-            except DecodeError as error:
-                counters.rejected += 1
-                log.error("replay: undecodable %s on %s skipped: %s", message.schema_name, message.key, error)
-                continue
-            if is_frame and target is not None and not target.sent and peek_int(payload, "seq") >= target.frame_seq:
-                bus.put_raw(init_key, target.payload)  # target is only set in lockstep
-                target.sent = True
-                sent += 1
-            bus.put_raw(message.key, payload)
-            sent += 1
-            counters.frames_out += 1
-            if settings.lockstep and is_frame:
-                lockstep.released(peek_int(payload, "seq"))
+                is_frame = message.schema_name == FRAME_TYPE
+                waiting = time.monotonic()
+                if settings.lockstep:
+                    if is_frame:
+                        lockstep.before_frame(stopping)
+                else:
+                    delay = timing.due(message.log_time_ns) - time.monotonic()
+                    if delay > 0 and stopping.wait(delay):
+                        break
+                progress.waited_s += time.monotonic() - waiting
+                if isinstance(payload, DecodeError):
+                    counters.rejected += 1
+                    log.error("replay: undecodable %s on %s skipped: %s", message.schema_name, message.key, payload)
+                    continue
+                sent += _send(bus, message.key, payload, is_frame, target, init_key)
+                if is_frame:
+                    counters.frames_out += 1
+                    if settings.lockstep:
+                        lockstep.released(peek_int(payload, "seq"))
+                    line = progress.frame(message.publish_time_ns, time.monotonic())
+                    if line:
+                        log.info("replay: %s", line)
         if settings.lockstep and not stopping.is_set():
+            waiting = time.monotonic()
             lockstep.before_frame(stopping)
+            progress.waited_s += time.monotonic() - waiting
+    log.info("replay: %s", progress.summary(time.monotonic()))
     if lockstep.unanswered_at_startup:
         log.info("lockstep: %d frames went out before the tracker had a target", lockstep.unanswered_at_startup)
     if lockstep.timeouts:
