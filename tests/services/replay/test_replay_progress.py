@@ -91,5 +91,6 @@ def test_a_replay_says_how_far_it_is(tmp_path: Path, caplog: pytest.LogCaptureFi
         assert run_replay(MemoryBus(), ReplaySettings(files=(path,), rate=0, wait_subscribers_s=0, progress_every=10),
                           threading.Event(), Counters()) == 0
     lines = [r.getMessage() for r in caplog.records if r.getMessage().startswith("replay: ")]
-    assert [line.split(" after")[0] for line in lines[:2]] == ["replay: frame 10/25 (40 %)", "replay: frame 20/25 (80 %)"]
+    assert [line.split(" after")[0] for line in lines[:2]] == ["replay: frame 10/25 (40 %)",
+                                                               "replay: frame 20/25 (80 %)"]
     assert lines[2].startswith("replay: 25 frames of a 0.0 s recording in ")
