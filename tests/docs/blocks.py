@@ -171,3 +171,18 @@ def inline_problems(path: Path, text: str | None = None) -> list[str]:
 def documents(root: Path) -> list[Path]:
     """The README, then docs/*.md in name order (the order the docs test runs their blocks)."""
     return [root / "README.md", *sorted((root / "docs").glob("*.md"))]
+
+
+INDENTED_COMMAND = re.compile(r"^ {4}(\./run |\.venv/bin/|(python3?|pip|pytest|humanfollow) )")
+
+
+def indented_problems(path: Path, text: str | None = None) -> list[str]:
+    """A command in an indented code block, which the docs test cannot see: fence it and mark it."""
+    lines = (path.read_text(encoding="utf-8") if text is None else text).splitlines()
+    found, inside = [], False
+    for number, line in enumerate(lines, 1):
+        if FENCE.match(line):
+            inside = not inside
+        elif not inside and INDENTED_COMMAND.match(line) and number > 1 and not lines[number - 2].strip():
+            found.append(f"{path.name}:{number}: an indented command block: fence it (```bash) and mark it")
+    return found

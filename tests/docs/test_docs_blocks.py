@@ -5,7 +5,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from tests.docs.blocks import documents, extract, inline_problems, problems
+from tests.docs.blocks import documents, extract, indented_problems, inline_problems, problems
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -15,8 +15,8 @@ def test_every_command_block_is_marked_and_uses_run_or_the_venv() -> None:
     assert found == [], "\n".join(found)
 
 
-def test_no_inline_command_needs_an_activated_venv() -> None:
-    found = [issue for path in documents(ROOT) for issue in inline_problems(path)]
+def test_no_inline_command_needs_an_activated_venv_and_none_hides_in_an_indented_block() -> None:
+    found = [issue for path in documents(ROOT) for issue in inline_problems(path) + indented_problems(path)]
     assert found == [], "\n".join(found)
 
 
@@ -53,6 +53,8 @@ $ python -m lab.bench
 ```
 
 Prose with `python -m deploy.dataflow --write-readme` and `.venv/bin/python -m ok`.
+
+    .venv/bin/python -m lab.hidden
 """
 
 
@@ -74,3 +76,4 @@ def test_the_rules_catch_what_they_say(tmp_path: Path) -> None:
     assert any("untagged block holds the command" in p for p in output)
     assert any("python -m lab.bench" in p for p in output)
     assert inline_problems(path) == ["sample.md:24: `python -m deploy.dataflow --write-readme` needs an activated venv"]
+    assert indented_problems(path) == ["sample.md:26: an indented command block: fence it (```bash) and mark it"]
