@@ -1,0 +1,48 @@
+"""Are the closed-loop figures the same when the same seed runs again on the same machine?
+
+Lockstep makes the simulator wait for the tracker's result of every frame (and a command), so
+sim time and the frames do not depend on the load. What still may: the rows timed by the wall
+clock (``WALL_CLOCK_ROWS``), and everything downstream of a service that is not in the lockstep,
+re-id above all (it reads the latest frame whenever it is free, so the frame it enrols on, and
+the frame it sends the tracker's target for, depend on timing).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+from lab.figures.sections import WALL_CLOCK_ROWS
+
+
+def rows(table: Sequence[str]) -> dict[str, list[str]]:
+    """metric -> cells (one per scenario) of a printed metrics table."""
+    parsed = {}
+    for line in table[2:]:  # after the header and its rule
+        cells = [cell.strip() for cell in line.strip().strip("|").split("|")]
+        parsed[cells[0]] = cells[1:]
+    return parsed
+
+
+def compare(tables: Sequence[Sequence[str]]) -> tuple[list[str], list[str]]:
+    """(rows the same in every run, rows that differ); the wall-clock rows are not judged."""
+    runs = [rows(table) for table in tables]
+    same: list[str] = []
+    differ: list[str] = []
+    for metric in runs[0]:
+        if any(w in metric for w in WALL_CLOCK_ROWS):
+            continue
+        (same if all(run.get(metric) == runs[0][metric] for run in runs[1:]) else differ).append(metric)
+    return same, differ
+
+
+def repeat_markdown(command: str, tables: Sequence[Sequence[str]], measured: str) -> str:
+    same, differ = compare(tables)
+    runs = [rows(table) for table in tables]
+    lines = [f"Repeatability: `{command}` {len(tables)} times ({measured}). Lockstep rows the same in every run: "
+             + (", ".join(same) or "none") + "."]
+    if differ:
+        lines += ["", "Lockstep rows that differed (run by run):", "",
+                  "| metric | " + " | ".join(f"run {i + 1}" for i in range(len(runs))) + " |",
+                  "|---|" + "---|" * len(runs)]
+        lines += [f"| {m} | " + " | ".join(" · ".join(run.get(m, ["?"])) for run in runs) + " |" for m in differ]
+    return "\n".join(lines)
