@@ -14,7 +14,7 @@ import os
 import shutil
 import subprocess
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from pathlib import Path
 
 import pytest
@@ -31,8 +31,8 @@ COMMANDS = [(block.where, command) for path in documents(ROOT) for block in extr
 
 
 @pytest.fixture(scope="module")
-def checkout(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    """A copy of this checkout that a command may write into (reports/, recordings/, var/)."""
+def checkout(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Path]:
+    """A copy of this checkout that a command may write into (reports/, recordings/, var/); removed after."""
     base = tmp_path_factory.mktemp("docs")
     copy = base / ROOT.name
     listed = subprocess.run(["git", "ls-files", "--cached", "--others", "--exclude-standard", "-z"], cwd=ROOT,
@@ -46,7 +46,8 @@ def checkout(tmp_path_factory: pytest.TempPathFactory) -> Path:
     shared = ROOT.parent / "shared"
     if shared.exists():
         (base / "shared").symlink_to(shared.resolve())
-    return copy
+    yield copy
+    shutil.rmtree(base)  # the demo's recordings: tens of MB
 
 
 def _environment(copy: Path) -> dict[str, str]:
