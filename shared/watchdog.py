@@ -42,6 +42,10 @@ class WatchdogSettings(BaseModel):
         "SIGSTOPped service was restarted 2.08-2.10 s after the signal on a loaded 2-core machine, over the 2 s goal)")
     stall_s: float = Field(
         default=3.0, gt=0.0, description="progress unchanged this long while inputs arrive -> stalled, s")
+    startup_stall_s: float = Field(
+        default=20.0, gt=0.0,
+        description="the same for a loop that has not turned once yet (progress 0: imports, models, set-up), s; "
+                    "at load 28 on 2 cores the simulator's set-up took over 3 s and was killed as stalled")
     min_stalled_inputs: int = Field(
         default=3, ge=1, description="inputs that must arrive without progress before a loop counts as stalled")
     first_health_s: float = Field(
@@ -105,7 +109,8 @@ class HealthWatch:
             return Assessment("silent", f"no Health for {silent:.1f} s")
         stuck = now_s - self._progress_since_s
         arrived = last.inputs - self._inputs_at_progress
-        if stuck > max(s.stall_s, last.allowance_s) and arrived >= s.min_stalled_inputs:
+        limit = s.startup_stall_s if last.progress == 0 else s.stall_s
+        if stuck > max(limit, last.allowance_s) and arrived >= s.min_stalled_inputs:
             return Assessment("stalled", f"progress stuck at {last.progress} for {stuck:.1f} s "
                                          f"while {arrived} inputs arrived")
         return Assessment("alive")

@@ -135,3 +135,13 @@ def test_a_long_step_the_service_announced_is_not_a_stall_until_its_allowance_is
                                frames_out=0, dropped=0, rejected=0, progress=5, inputs=seq * 30,
                                allowance_s=10.0), t)
         assert watch.assess(t).status == ("stalled" if t > 10.0 else "alive"), t
+
+
+def test_a_loop_that_never_turned_is_starting_and_gets_the_startup_limit() -> None:
+    settings = SETTINGS.model_copy(update={"startup_stall_s": 6.0})
+    watch = HealthWatch(settings, 0.0)
+    feed(watch, 0.0, 5.0, lambda t: 0, lambda t: int(t * 30))       # set-up: inputs queue, no turn yet
+    assert watch.assess(5.0).status == "alive"
+    feed(watch, 5.25, 7.0, lambda t: 0, lambda t: int(t * 30), seq0=30)
+    verdict = watch.assess(7.0)
+    assert verdict.status == "stalled" and "progress stuck at 0" in verdict.detail
