@@ -83,6 +83,16 @@ class Damage:
         return f"{self.path}: byte {self.offset} (after message {self.messages_before}): {self.reason}"
 
 
+def fields_end(opcode: int, body: bytes) -> int:
+    """Where a chunk's or message index's fields end inside its body (they say their own lengths;
+    a damaged record length would otherwise swallow the records after it)."""
+    if opcode == Opcode.MESSAGE_INDEX:
+        return 6 + int(struct.unpack_from("<I", body, 2)[0])  # channel id (u16), entries' bytes (u32)
+    data = ReadDataStream(BytesIO(body))
+    Chunk.read(data)
+    return int(data.count)
+
+
 def _read_records(body: bytes, opcode: int, validate: bool) -> tuple[list[Any], str | None]:
     """Records of one top-level record; for a chunk also the reason it is damaged (or None)."""
     data = ReadDataStream(BytesIO(body))
@@ -209,6 +219,8 @@ class RecordingReader:
                     continue
                 return
             body = stream.read(length)
+            if opcode in (Opcode.CHUNK, Opcode.MESSAGE_INDEX) and self._length_damaged(stream, offset, opcode, body):
+                body = body[:fields_end(opcode, body)]
             try:
                 records, problem = _read_records(body, opcode, True)
             except _PARSE_ERRORS as error:
@@ -225,6 +237,20 @@ class RecordingReader:
                         yield message
                 else:
                     self._define([record])
+
+    def _length_damaged(self, stream: Any, offset: int, opcode: int, body: bytes) -> bool:
+        """A record whose length says more than its fields hold: the length was damaged; go on
+        where the fields end."""
+        try:
+            end = fields_end(opcode, body)
+        except _PARSE_ERRORS:
+            return False  # the record itself is damaged: reported when it is read
+        if end >= len(body):
+            return False
+        self._damaged(offset, f"record length {len(body)} but its fields end at {end}: "
+                              f"reading resumed at byte {offset + 9 + end}")
+        stream.seek(offset + 9 + end)
+        return True
 
     def _resync(self, stream: Any, offset: int, size: int, reason: str, fallback: int | None = None) -> bool:
         """After a record whose header cannot be trusted: go on at the next plausible chunk record

@@ -100,6 +100,27 @@ def test_channels_defined_in_a_destroyed_chunk_come_from_the_summary(rendered, t
     assert problems and kept >= 0.99 * intact, (kept, intact)
 
 
+@pytest.mark.parametrize("opcode", [0x06, 0x07], ids=["chunk", "message-index"])
+def test_a_damaged_record_length_swallows_nothing_after_it(rendered, tmp_path, opcode) -> None:
+    """A flipped high byte in a record's length, still inside the file, would make the reader skip
+    every record it covers; the record's own fields say where it ends."""
+    data = bytearray(rendered.read_bytes())
+    offset, seen = 8, 0
+    while True:  # walk the records to the 50th of this kind
+        kind, length = data[offset], int.from_bytes(data[offset + 1:offset + 9], "little")
+        seen += kind == opcode
+        if seen == 50:
+            break
+        offset += 9 + length
+    data[offset + 3] ^= 0x01   # +65536 bytes
+    damaged = tmp_path / "length.mcap"
+    damaged.write_bytes(bytes(data))
+    reader = RecordingReader(damaged)
+    kept = sum(1 for _ in reader)
+    assert kept == _intact(rendered)[0], reader.damage
+    assert any("fields end" in problem.reason for problem in reader.damage), reader.damage
+
+
 def _foreign(path: Path) -> Path:
     with open(path, "wb") as stream:
         writer = Writer(stream)
