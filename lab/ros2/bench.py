@@ -1,298 +1,252 @@
 """The latency the ``ros2`` bridge adds, for cmd_vel out and for a 640x480 RGB-D frame in.
 
-    python -m lab.ros2.bench [--commands 400] [--frames 150] [--wire rmw_zenoh|bridge]
+    python -m lab.ros2.bench [--commands 1000] [--frames 300] [--wire rmw_zenoh|bridge] [--trace]
 
 A Zenoh router (``deploy.router``, standing in for the robot's ``rmw_zenohd``) and the bridge
-(``python -m services.ros2``) run as their own processes on loopback; this process plays both
-motion (or the camera's consumer) and the robot, so one CLOCK_MONOTONIC times both ends.
+(``python -m services.ros2``) run as their own processes on loopback; this process plays motion
+(a humanfollow client of the router), the camera's humanfollow consumer and the robot's ROS 2
+nodes (``lab.ros2.robot``: peers, as rmw_zenoh opens them, unless ``--robot-mode client``), so
+one clock (CLOCK_MONOTONIC, ``time.monotonic_ns``) times both ends. The first ``--warm-up``
+commands and frames of each path are sent but not counted.
 
 * cmd_vel: ``Publisher.put`` of a ``VelocityCommand`` on ``motion/cmd_vel`` -> the ``Twist``
-  (rmw_zenoh key and attachment) received and deserialised by the robot side.
-* frame: the robot side puts CameraInfo, the 16UC1 depth ``Image``, then the rgb8 colour
-  ``Image`` (CDR serialised beforehand, as a driver does) -> the ``RGBDFrame`` decoded on
-  ``camera/frame``; timed from the start of the colour put (the frame cannot exist earlier).
+  (rmw_zenoh key and attachment) in the robot node's callback.
+* frame: the robot's camera node puts CameraInfo, the 16UC1 depth ``Image``, then the rgb8
+  colour ``Image`` (CDR serialised beforehand, as a driver does) -> the ``RGBDFrame`` in the
+  callback of a humanfollow subscriber on ``camera/frame``; timed from the start of the colour
+  put (the frame cannot exist earlier).
 
-*Added* is the difference of the medians with the path that exists without the bridge: for
-cmd_vel, the same command one hop (humanfollow publisher to subscriber through the same router,
-as if motion spoke to the base directly); for a frame, the colour ``Image`` reaching a plain
-subscriber beside the bridge (what any ROS consumer of the camera gets). The RGBDFrame one hop on
-the humanfollow bus (shared memory) is printed for comparison. The bridge's own work
-per message (map + serialise a Twist; deserialise, convert and build one RGBDFrame) is timed in
-this process too.
+*Added* is the difference of the medians with the path that exists without the bridge, measured
+in the same run the same way: for cmd_vel, the same command one hop to a second humanfollow
+client through the same router (as if motion spoke to the base directly); for a frame, the colour
+``Image`` reaching a second ROS node (another session, the same mode as the robot's: what any ROS
+consumer of the camera gets). The RGBDFrame one hop on the humanfollow bus (shared memory) and
+the bridge's own work per message (map + serialise a Twist; deserialise, convert and build one
+RGBDFrame, in this process) are printed for comparison. ``--trace`` runs the bridge as
+``lab.ros2.trace`` and prints where the time goes, step by step.
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import statistics
 import subprocess
 import sys
+import tempfile
 import threading
 import time
+from pathlib import Path
 
 import numpy as np
 import zenoh
 
 from deploy.supervisor import wait_for_port
-from services.ros2 import cdr, mapping, names
+from lab.ros2 import trace
+from lab.ros2.robot import VGA, Mode, RosNode, camera_messages, pixels
+from services.ros2 import cdr, mapping
 from services.ros2.frames import FrameAssembler
 from services.ros2.settings import Ros2Settings
 from shared.bus import ZenohBus
 from shared.codec import decode
-from shared.schemas import CameraIntrinsics, Health, RGBDFrame, VelocityCommand
+from shared.schemas import Health, RGBDFrame, VelocityCommand
 from shared.settings import BusSettings, free_tcp_port
 
-VGA = CameraIntrinsics(fx=575.0, fy=575.0, cx=319.5, cy=239.5, width=640, height=480)
+now_ns = time.monotonic_ns
 
 
-def percentile(values: list[float], q: float) -> float:
-    return float(np.percentile(np.asarray(values), q))
+def ms(values: list[int]) -> list[float]:
+    return [v / 1e6 for v in values]
 
 
 def row(name: str, values: list[float]) -> str:
-    return f"| {name} | {len(values)} | {statistics.median(values):.3f} | {percentile(values, 99):.3f} |"
-
-
-class RobotSide:
-    """The robot's end of the wire: publishes camera topics, receives cmd_vel (rosbags + zenoh)."""
-
-    def __init__(self, endpoint: str, settings: Ros2Settings) -> None:
-        config = zenoh.Config()
-        config.insert_json5("mode", '"client"')
-        config.insert_json5("connect/endpoints", f'["{endpoint}"]')
-        config.insert_json5("scouting/multicast/enabled", "false")
-        self.session = zenoh.open(config)
-        self.settings = settings
-        self.gid = names.gid_of("bench-robot")
-        self.seq = 0
-        self.received: dict[int, float] = {}
-        self._publishers: dict[str, zenoh.Publisher] = {}
-        key = self._key(settings.cmd_vel_topic, cdr.TWIST, subscribe=True)
-        self._sub = self.session.declare_subscriber(key, self._on_twist)
-
-    def _key(self, topic: str, msgtype: str, subscribe: bool = False) -> str:
-        fq = names.fully_qualified(topic, self.settings.namespace)
-        if self.settings.wire == "bridge":
-            return names.bridge_key(fq)
-        if subscribe:
-            return names.rmw_subscription_key(self.settings.domain_id, fq, msgtype)
-        return names.rmw_data_key(self.settings.domain_id, fq, msgtype, cdr.hash_segment(msgtype, "jazzy"))
-
-    def _on_twist(self, sample: zenoh.Sample) -> None:
-        arrived = time.monotonic()
-        twist = cdr.deserialize(sample.payload.to_bytes(), cdr.TWIST)
-        index = int(round(twist.angular.z * 1e4))
-        self.received.setdefault(index, arrived)  # heartbeats repeat a command: keep its first arrival
-
-    def publisher(self, topic: str, msgtype: str) -> zenoh.Publisher:
-        key = self._key(topic, msgtype)
-        if key not in self._publishers:
-            self._publishers[key] = self.session.declare_publisher(  # reliable, as a RELIABLE ROS publisher
-                key, express=True, congestion_control=zenoh.CongestionControl.BLOCK)
-        return self._publishers[key]
-
-    def put(self, publisher: zenoh.Publisher, payload: bytes) -> None:
-        attachment = None
-        if self.settings.wire == "rmw_zenoh":
-            self.seq += 1
-            attachment = names.Attachment(self.seq, time.time_ns(), self.gid).encode()
-        publisher.put(payload, attachment=attachment)
-
-    def close(self) -> None:
-        self._sub.undeclare()
-        for publisher in self._publishers.values():
-            publisher.undeclare()
-        self.session.close()
-
-
-def image(stamp_ns: int, encoding: str, pixels: np.ndarray) -> object:
-    height, width = pixels.shape[:2]
-    data = np.ascontiguousarray(pixels).reshape(height, -1).view(np.uint8)
-    return cdr.types()[cdr.IMAGE](header=mapping.header(stamp_ns, "camera"), height=height, width=width,
-                                  encoding=encoding, is_bigendian=0, step=data.shape[1], data=data.reshape(-1))
-
-
-def camera_info(stamp_ns: int) -> object:
-    t = cdr.types()
-    roi = t["sensor_msgs/msg/RegionOfInterest"](x_offset=0, y_offset=0, height=0, width=0, do_rectify=False)
-    k = np.array([VGA.fx, 0, VGA.cx, 0, VGA.fy, VGA.cy, 0, 0, 1], dtype=float)
-    return t[cdr.CAMERA_INFO](header=mapping.header(stamp_ns, "camera"), height=480, width=640,
-                              distortion_model="plumb_bob", d=np.zeros(5), k=k, r=np.eye(3).ravel(),
-                              p=np.zeros(12), binning_x=0, binning_y=0, roi=roi)
-
-
-def pixels(seq: int) -> tuple[np.ndarray, np.ndarray]:
-    rng = np.random.default_rng(seq)
-    y, x = np.mgrid[0:480, 0:640]
-    rgb = np.stack([(x + seq) % 256, y % 256, (x ^ y) % 256], -1).astype(np.uint8)
-    depth = (1500 + 2 * x + rng.integers(0, 10, x.shape)).astype(np.uint16)
-    return rgb, depth
+    if not values:
+        return f"| {name} | 0 | - | - |"
+    return f"| {name} | {len(values)} | {statistics.median(values):.3f} | {np.percentile(values, 99):.3f} |"
 
 
 def command(index: int) -> VelocityCommand:
     return VelocityCommand(stamp_ns=time.time_ns(), seq=index, linear=0.2, angular=index * 1e-4, reason="following")
 
 
-def bench_commands(bus: ZenohBus, direct: ZenohBus, robot: RobotSide, count: int, rate: float) -> tuple[list, list]:
-    direct_times: dict[int, float] = {}
-    def on_direct(command: VelocityCommand) -> None:
-        direct_times.setdefault(command.seq, time.monotonic())
+class Arrivals:
+    """First arrival per key, noted on a transport thread."""
 
-    sub = direct.subscribe(direct.keys.cmd_vel, on_direct)
-    through, straight = [], []
+    def __init__(self) -> None:
+        self.at: dict[int, int] = {}
+        self._lock = threading.Lock()
+
+    def note(self, key: int, at: int) -> None:
+        with self._lock:
+            self.at.setdefault(key, at)  # heartbeats repeat a command: keep its first arrival
+
+    def latencies(self, sent: dict[int, int]) -> list[int]:
+        with self._lock:
+            return [self.at[key] - start for key, start in sent.items() if key in self.at]
+
+
+def bench_commands(bus: ZenohBus, direct: ZenohBus, robot: RosNode, args: argparse.Namespace
+                   ) -> tuple[dict[int, int], Arrivals, Arrivals]:
+    through, straight = Arrivals(), Arrivals()
+
+    def on_twist(sample: zenoh.Sample) -> None:
+        arrived = now_ns()
+        twist = cdr.deserialize(sample.payload.to_bytes(), cdr.TWIST)
+        through.note(int(round(twist.angular.z * 1e4)), arrived)
+
+    robot.subscribe(robot.settings.cmd_vel_topic, cdr.TWIST, on_twist)
+    sub = direct.subscribe(direct.keys.cmd_vel, lambda c: straight.note(c.seq, now_ns()))
+    sent: dict[int, int] = {}
     with bus.publisher(bus.keys.cmd_vel) as out, sub:
         deadline = time.monotonic() + 60.0
-        while 0 not in robot.received or 0 not in direct_times:  # warm-up: the whole path works
+        while 0 not in through.at or 0 not in straight.at:  # the whole path works
             if time.monotonic() > deadline:
                 raise SystemExit("the bridge never delivered a command")
             out.put(command(0))
             time.sleep(0.1)
-        time.sleep(0.5)
-        sent: dict[int, float] = {}
-        for index in range(1, count + 1):
+        for index in range(1, args.warm_up + args.commands + 1):
             message = command(index)
-            sent[index] = time.monotonic()
+            start = now_ns()
             out.put(message)
-            time.sleep(1.0 / rate)
+            if index > args.warm_up:
+                sent[index] = start
+            time.sleep(1.0 / args.command_rate)
         time.sleep(0.5)
-    for index, start in sent.items():
-        if index in robot.received:
-            through.append(1e3 * (robot.received[index] - start))
-        if index in direct_times:
-            straight.append(1e3 * (direct_times[index] - start))
-    return through, straight
+    return sent, through, straight
 
 
-def bench_frames(bus: ZenohBus, robot: RobotSide, count: int, rate: float) -> tuple[list[float], list[float]]:
-    """(through the bridge, the colour Image one hop to a plain subscriber beside it)."""
-    s = robot.settings
-    arrivals: dict[int, float] = {}
-    ros_arrivals: dict[int, float] = {}
-    lock = threading.Lock()
+def bench_frames(bus: ZenohBus, camera: RosNode, consumer: RosNode, args: argparse.Namespace
+                 ) -> tuple[dict[int, int], Arrivals, Arrivals]:
+    """Sent colour stamps; arrivals through the bridge and at a second ROS node."""
+    s = camera.settings
+    through, plain = Arrivals(), Arrivals()
 
     def on_image(sample: zenoh.Sample) -> None:
-        arrived = time.monotonic()
-        msg = cdr.deserialize(sample.payload.to_bytes(), cdr.IMAGE)
-        with lock:
-            ros_arrivals.setdefault(mapping.ns_of(msg.header.stamp), arrived)
+        arrived = now_ns()
+        plain.note(trace.header_stamp_ns(sample.payload.to_bytes()), arrived)
 
     def on_frame(key: str, payload: bytes, kind: str | None) -> None:
-        arrived = time.monotonic()
-        frame = decode(payload, RGBDFrame)
-        with lock:
-            arrivals.setdefault(frame.stamp_ns, arrived)
+        arrived = now_ns()
+        through.note(decode(payload, RGBDFrame).stamp_ns, arrived)
 
-    info_pub = robot.publisher(s.camera_info_topic, cdr.CAMERA_INFO)
-    depth_pub = robot.publisher(s.depth_topic, cdr.IMAGE)
-    colour_pub = robot.publisher(s.colour_topic, cdr.IMAGE)
-    ros_consumer = robot.session.declare_subscriber(robot._key(s.colour_topic, cdr.IMAGE, subscribe=True), on_image)
+    info_pub = camera.publisher(s.camera_info_topic, cdr.CAMERA_INFO)
+    depth_pub = camera.publisher(s.depth_topic, cdr.IMAGE)
+    colour_pub = camera.publisher(s.colour_topic, cdr.IMAGE)
+    consumer.subscribe(s.colour_topic, cdr.IMAGE, on_image)
+    sent: dict[int, int] = {}
     with bus.subscribe_raw(bus.keys.frames.key, on_frame):
         deadline = time.monotonic() + 10.0
         # zenoh 1.10's stub types matching_status as bool; at run time it is a MatchingStatus
         while not colour_pub.matching_status.matching and time.monotonic() < deadline:  # type: ignore[attr-defined]
             time.sleep(0.01)
-        time.sleep(0.5)
-        sent: dict[int, float] = {}
-        for seq in range(count):
-            rgb, depth = pixels(seq)
+        time.sleep(1.0)  # the consumer's subscription too
+        for seq in range(args.warm_up + args.frames):
             stamp = time.time_ns()
-            info = cdr.serialize(camera_info(stamp), cdr.CAMERA_INFO)
-            depth_cdr = cdr.serialize(image(stamp, "16UC1", depth), cdr.IMAGE)
-            colour_cdr = cdr.serialize(image(stamp, "rgb8", rgb), cdr.IMAGE)
-            robot.put(info_pub, info)
-            robot.put(depth_pub, depth_cdr)
-            sent[stamp] = time.monotonic()
-            robot.put(colour_pub, colour_cdr)
-            time.sleep(1.0 / rate)
+            info, depth, colour = camera_messages(seq, stamp)
+            camera.put(info_pub, info)
+            camera.put(depth_pub, depth)
+            start = now_ns()
+            camera.put(colour_pub, colour)
+            if seq >= args.warm_up:
+                sent[stamp] = start
+            time.sleep(1.0 / args.frame_rate)
         time.sleep(0.5)
-    ros_consumer.undeclare()
-    with lock:
-        through = [1e3 * (arrivals[stamp] - start) for stamp, start in sent.items() if stamp in arrivals]
-        plain = [1e3 * (ros_arrivals[stamp] - start) for stamp, start in sent.items() if stamp in ros_arrivals]
-    return through, plain
+    return sent, through, plain
 
 
-def bench_direct_frames(bus: ZenohBus, direct: ZenohBus, count: int, rate: float) -> list[float]:
-    arrivals: dict[int, float] = {}
+def bench_direct_frames(bus: ZenohBus, direct: ZenohBus, args: argparse.Namespace) -> list[int]:
+    arrivals = Arrivals()
 
     def on_frame(key: str, payload: bytes, kind: str | None) -> None:
-        arrived = time.monotonic()
-        frame = decode(payload, RGBDFrame)
-        arrivals.setdefault(frame.seq, arrived)
+        arrived = now_ns()
+        arrivals.note(decode(payload, RGBDFrame).seq, arrived)
 
-    with bus.publisher(bus.keys.frames) as out, \
-            direct.subscribe_raw(bus.keys.frames.key, on_frame):
+    sent: dict[int, int] = {}
+    with bus.publisher(bus.keys.frames) as out, direct.subscribe_raw(bus.keys.frames.key, on_frame):
         out.wait_for_subscribers(10.0)
         time.sleep(0.5)
-        sent = {}
-        for seq in range(1, count + 1):
+        for seq in range(1, args.warm_up + args.frames + 1):
             rgb, depth = pixels(seq)
             frame = RGBDFrame(stamp_ns=time.time_ns(), seq=seq, intrinsics=VGA, rgb=rgb, depth=depth)
-            sent[seq] = time.monotonic()
+            start = now_ns()
             out.put(frame)
-            time.sleep(1.0 / rate)
+            if seq > args.warm_up:
+                sent[seq] = start
+            time.sleep(1.0 / args.frame_rate)
         time.sleep(0.5)
-    return [1e3 * (arrivals[seq] - start) for seq, start in sent.items() if seq in arrivals]
+    return arrivals.latencies(sent)
 
 
-def bridge_work(count: int) -> tuple[list[float], list[float]]:
+def bridge_work(count: int) -> tuple[list[int], list[int]]:
     """The bridge's CPU work per message, in this process (no transport)."""
-    twist_ms, frame_ms = [], []
+    twist_ns, frame_ns = [], []
     for index in range(count):
-        start = time.perf_counter()
+        start = time.perf_counter_ns()
         msgtype, msg = mapping.twist(command(index), stamped=False, frame_id="base_link", stamp_ns=time.time_ns())
         cdr.serialize(msg, msgtype)
-        twist_ms.append(1e3 * (time.perf_counter() - start))
+        twist_ns.append(time.perf_counter_ns() - start)
     assembler = FrameAssembler(pair_tolerance_s=0.02, max_age_s=10.0, frame_id="camera", with_depth=True,
                                compressed=False, clock_ns=time.time_ns)
     for seq in range(min(count, 60)):
-        rgb, depth = pixels(seq)
-        stamp = time.time_ns()
-        info = cdr.serialize(camera_info(stamp), cdr.CAMERA_INFO)
-        depth_cdr = cdr.serialize(image(stamp, "16UC1", depth), cdr.IMAGE)
-        colour_cdr = cdr.serialize(image(stamp, "rgb8", rgb), cdr.IMAGE)
-        start = time.perf_counter()
+        info, depth, colour = camera_messages(seq, time.time_ns())
+        start = time.perf_counter_ns()
         assembler.on_camera_info(cdr.deserialize(info, cdr.CAMERA_INFO))
-        assembler.on_depth(cdr.deserialize(depth_cdr, cdr.IMAGE))
-        frame = assembler.on_colour(cdr.deserialize(colour_cdr, cdr.IMAGE))
-        frame_ms.append(1e3 * (time.perf_counter() - start))
+        assembler.on_depth(cdr.deserialize(depth, cdr.IMAGE))
+        frame = assembler.on_colour(cdr.deserialize(colour, cdr.IMAGE))
+        frame_ns.append(time.perf_counter_ns() - start)
         assert frame is not None
-    return twist_ms, frame_ms
+    return twist_ns, frame_ns
+
+
+def parse(argv: list[str] | None) -> argparse.Namespace:
+    parser = argparse.ArgumentParser(prog="python -m lab.ros2.bench", description=__doc__.split("\n\n")[0])
+    parser.add_argument("--commands", type=int, default=1000, help="cmd_vel messages counted (default %(default)s)")
+    parser.add_argument("--command-rate", type=float, default=50.0, help="Hz (default %(default)s)")
+    parser.add_argument("--frames", type=int, default=300, help="640x480 RGB-D frames counted (default %(default)s)")
+    parser.add_argument("--frame-rate", type=float, default=15.0, help="Hz (default %(default)s)")
+    parser.add_argument("--warm-up", type=int, default=30, help="messages sent first and not counted, per path")
+    parser.add_argument("--wire", choices=("rmw_zenoh", "bridge"), default="rmw_zenoh")
+    parser.add_argument("--ros-mode", choices=("peer", "client"), default=None,
+                        help="the bridge's ROS-side session (default: the bridge's own default)")
+    parser.add_argument("--robot-mode", choices=("peer", "client"), default="peer",
+                        help="the robot's ROS nodes: peer as rmw_zenoh opens them (default), or router clients")
+    parser.add_argument("--trace", action="store_true", help="time each step inside the bridge (lab.ros2.trace)")
+    return parser.parse_args(argv)
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m lab.ros2.bench", description=__doc__.split("\n\n")[0])
-    parser.add_argument("--commands", type=int, default=400, help="cmd_vel messages (default %(default)s)")
-    parser.add_argument("--command-rate", type=float, default=50.0, help="Hz (default %(default)s)")
-    parser.add_argument("--frames", type=int, default=150, help="640x480 RGB-D frames (default %(default)s)")
-    parser.add_argument("--frame-rate", type=float, default=15.0, help="Hz (default %(default)s)")
-    parser.add_argument("--wire", choices=("rmw_zenoh", "bridge"), default="rmw_zenoh")
-    args = parser.parse_args(argv)
-
+    args = parse(argv)
     port = free_tcp_port()
     endpoint = f"tcp/127.0.0.1:{port}"
     robot_id = f"bench{port}"
+    trace_file = Path(tempfile.mkdtemp(prefix="ros2-trace-")) / "trace.json"
     router = subprocess.Popen([sys.executable, "-m", "deploy.router", "--listen", endpoint],
                               stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     bridge = None
+    robot_mode: Mode = args.robot_mode
     try:
         if not wait_for_port("127.0.0.1", port, 30.0):
             raise SystemExit("the router did not come up")
-        bridge = subprocess.Popen([sys.executable, "-m", "services.ros2", "--mode", "client", "--connect", endpoint,
-                                   "--robot-id", robot_id, "--wire", args.wire, "--log-level", "WARNING"])
+        program = ["-m", "lab.ros2.trace", str(trace_file)] if args.trace else ["-m", "services.ros2"]
+        flags = ["--mode", "client", "--connect", endpoint, "--robot-id", robot_id, "--wire", args.wire,
+                 "--log-level", "WARNING"] + (["--ros-mode", args.ros_mode] if args.ros_mode else [])
+        bridge = subprocess.Popen([sys.executable, *program, *flags])
         settings = Ros2Settings(wire=args.wire)
         client = BusSettings(mode="client", connect=(endpoint,), robot_id=robot_id)
-        robot = RobotSide(endpoint, settings)
+        base = RosNode(endpoint, settings, robot_mode, "bench-base")
+        camera = RosNode(endpoint, settings, robot_mode, "bench-camera")
+        consumer = RosNode(endpoint, settings, robot_mode, "bench-consumer")
         with ZenohBus(client) as bus, ZenohBus(client) as direct:
             health: list[Health] = []
             watch = bus.subscribe(bus.keys.health("ros2"), health.append)
             time.sleep(4.0)  # the bridge is up and subscribed
-            cmd_through, cmd_direct = bench_commands(bus, direct, robot, args.commands, args.command_rate)
-            frame_through, frame_plain = bench_frames(bus, robot, args.frames, args.frame_rate)
-            frame_direct = bench_direct_frames(bus, direct, args.frames, args.frame_rate)
+            cmd_sent, cmd_through, cmd_direct = bench_commands(bus, direct, base, args)
+            frame_sent, frame_through, frame_plain = bench_frames(bus, camera, consumer, args)
+            frame_direct = bench_direct_frames(bus, direct, args)
             time.sleep(1.2)
             watch.close()
-        robot.close()
+        for node in (base, camera, consumer):
+            node.close()
     finally:
         if bridge is not None:
             bridge.terminate()
@@ -300,26 +254,34 @@ def main(argv: list[str] | None = None) -> int:
         router.terminate()
         router.wait(10)
     twist_work, frame_work = bridge_work(args.commands)
-    print(f"\nros2 bridge latency ({args.wire} wire, loopback, one router), ms\n")
+    through_cmd, one_hop_cmd = ms(cmd_through.latencies(cmd_sent)), ms(cmd_direct.latencies(cmd_sent))
+    through_frame, one_hop_image = ms(frame_through.latencies(frame_sent)), ms(frame_plain.latencies(frame_sent))
+    print(f"\nros2 bridge latency ({args.wire} wire, loopback, one router; robot nodes {robot_mode}s), ms\n")
     print("| path | n | median | p99 |\n|---|---|---|---|")
-    print(row("cmd_vel: VelocityCommand put -> Twist received, through the bridge", cmd_through))
-    print(row("cmd_vel: the same command one hop, no bridge", cmd_direct))
-    print(row("frame: colour Image put -> RGBDFrame decoded, through the bridge", frame_through))
-    print(row("frame: the colour Image one hop to a plain ROS-side subscriber (deserialised)", frame_plain))
-    print(row("frame: an RGBDFrame one hop on the humanfollow bus, no bridge", frame_direct))
-    print(row("bridge work: map + serialise one Twist", twist_work))
-    print(row("bridge work: deserialise + convert + build one 640x480 RGBDFrame", frame_work))
-    added_cmd = statistics.median(cmd_through) - statistics.median(cmd_direct)
-    added_frame = statistics.median(frame_through) - statistics.median(frame_plain)
+    print(row("cmd_vel: VelocityCommand put -> Twist received, through the bridge", through_cmd))
+    print(row("cmd_vel: the same command one hop, no bridge", one_hop_cmd))
+    print(row("frame: colour Image put -> RGBDFrame received, through the bridge", through_frame))
+    print(row("frame: the colour Image one hop to another ROS node", one_hop_image))
+    print(row("frame: an RGBDFrame one hop on the humanfollow bus, no bridge", ms(frame_direct)))
+    print(row("bridge work: map + serialise one Twist", ms(twist_work)))
+    print(row("bridge work: deserialise + convert + build one 640x480 RGBDFrame", ms(frame_work)))
+    added_cmd = statistics.median(through_cmd) - statistics.median(one_hop_cmd)
+    added_frame = statistics.median(through_frame) - statistics.median(one_hop_image)
     print(f"\nadded by the bridge, median through it minus median without it: cmd_vel {added_cmd:.3f} ms "
-          f"(vs motion's command one hop; goal <= 1), frame {added_frame:.3f} ms (vs the robot's Image reaching "
-          f"any subscriber; goal <= 3)")
-    lost = args.commands - len(cmd_through), args.frames - len(frame_through)
-    print(f"not received: {lost[0]} commands, {lost[1]} frames")
+          f"(goal <= 1), frame {added_frame:.3f} ms (goal <= 3)")
+    print(f"not received: {args.commands - len(through_cmd)} commands, {args.frames - len(through_frame)} frames")
     if health:
         h = health[-1]
         print(f"the bridge's last Health: in={h.frames_in} out={h.frames_out} dropped={h.dropped} "
               f"rejected={h.rejected} {h.detail}")
+    if args.trace:
+        steps = json.loads(trace_file.read_text(encoding="utf-8"))
+        print("\nwhere the time goes (trace inside the bridge), ms\n")
+        print("| step | n | median | p99 |\n|---|---|---|---|")
+        for name, values in trace.steps(steps, cmd_sent, cmd_through.at, frame_sent, frame_through.at):
+            print(row(name, ms(values)))
+        trace_file.unlink()
+        trace_file.parent.rmdir()
     return 0
 
 

@@ -9,6 +9,7 @@ CameraInfo -> camera/frame. Every ROS setting is a flag and an HF_ROS2_* environ
 from __future__ import annotations
 
 from collections.abc import Sequence
+from typing import Literal
 
 import zenoh
 
@@ -17,18 +18,31 @@ from services.ros2.service import Ros2Bridge
 from services.ros2.settings import Ros2Settings
 from services.ros2.wire import RosWire
 from shared.bus import zenoh_config
+from shared.endpoints import is_loopback
 from shared.node import Input, Node, run_node
 from shared.runtime import ServiceRuntime
 from shared.settings import BusSettings
 
 
 def ros_session_config(bus: BusSettings, settings: Ros2Settings) -> zenoh.Config:
-    """The ROS side's own session: a client of ``ros_connect`` when given (the robot's router,
-    the humanfollow bus elsewhere), else the bus's mode and endpoints without listening (the bus
-    session already listens on them)."""
+    """The ROS side's own session, in ``ros_mode``: connected to ``ros_connect`` when given (the
+    robot's router), else to the bus's endpoints with the bus's configuration file. With nothing
+    to connect to it takes the bus's mode. Never the bus's listeners (the bus session listens on
+    them); a peer listens on a loopback port of its own (``zenoh_config``), as rmw_zenoh's nodes do."""
     if settings.ros_connect:
-        return zenoh_config(BusSettings(mode="client", connect=settings.ros_connect))
+        return zenoh_config(BusSettings(mode=ros_mode(settings, settings.ros_connect), connect=settings.ros_connect))
+    if bus.connect:
+        return zenoh_config(bus.model_copy(update={"mode": ros_mode(settings, bus.connect), "listen": ()}))
     return zenoh_config(bus.model_copy(update={"listen": ()}))
+
+
+def ros_mode(settings: Ros2Settings, connect: tuple[str, ...]) -> Literal["peer", "client"]:
+    """``auto``: a peer when every router endpoint is on this host (the robot's nodes are then
+    here too, and reach a peer directly); a client of a remote router (its nodes' loopback
+    listeners, which gossip would hand a peer, are not reachable from here)."""
+    if settings.ros_mode != "auto":
+        return settings.ros_mode
+    return "peer" if all(is_loopback(endpoint) for endpoint in connect) else "client"
 
 
 def _run(rt: ServiceRuntime, settings: Ros2Settings) -> int:

@@ -15,6 +15,7 @@ from pydantic import BaseModel, ConfigDict, Field
 Wire = Literal["rmw_zenoh", "bridge"]
 Distro = Literal["jazzy", "humble"]
 Reliability = Literal["reliable", "best_effort"]
+RosMode = Literal["auto", "peer", "client"]
 
 
 class Ros2Settings(BaseModel):
@@ -30,6 +31,10 @@ class Ros2Settings(BaseModel):
     ros_connect: tuple[str, ...] = Field(default=(), description="the robot's Zenoh router for the ROS side "
                                          "(rmw_zenohd, zenoh-bridge-ros2dds), comma separated; default: the bus's "
                                          "--connect (humanfollow joins the robot's router)")
+    ros_mode: RosMode = Field(default="auto", description="the ROS side's Zenoh session: peer, as rmw_zenoh "
+                              "opens a node (direct links to the robot's nodes on this host, no router hop; "
+                              "listens on a loopback port), client (everything through the router), or auto: "
+                              "peer when the router is on this host (a loopback endpoint), else client")
     domain_id: int = Field(default=0, ge=0, le=232, description="ROS_DOMAIN_ID (rmw_zenoh keys and tokens)")
     namespace: str = Field(default="", description="ROS namespace of the robot, e.g. /robot1 (relative "
                            "topics are resolved against it)")

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import json
+
 import numpy as np
 import pytest
 
@@ -132,3 +134,25 @@ def test_settings_from_flags_then_environment_then_defaults():
     assert (defaults.cmd_vel_topic, defaults.target_pose_topic, defaults.qos_depth) == ("cmd_vel", "dynamic_pose", 10)
     with pytest.raises(SystemExit):
         settings_of(NODE, [], {"HF_ROS2_DOMAIN_ID": "300"})
+
+
+def test_ros_session_is_a_peer_of_a_router_on_this_host_else_a_client():
+    from services.ros2.__main__ import ros_session_config
+    from services.ros2.settings import Ros2Settings
+    from shared.settings import BusSettings
+
+    def session(bus: BusSettings, **ros: object) -> tuple[str, list[str], list[str]]:
+        config = ros_session_config(bus, Ros2Settings(**ros))
+        return tuple(json.loads(config.get_json(path)) for path in ("mode", "connect/endpoints", "listen/endpoints"))
+
+    local = BusSettings(mode="client", connect=("tcp/127.0.0.1:7447",))
+    # a peer, as rmw_zenoh's nodes: it links to them directly, listening on a loopback port of its own
+    assert session(local) == ("peer", ["tcp/127.0.0.1:7447"], ["tcp/127.0.0.1:0"])
+    assert session(local, ros_mode="client") == ("client", ["tcp/127.0.0.1:7447"], [])
+    remote = BusSettings(mode="client", connect=("tcp/robot1.local:7447",))
+    assert session(remote)[0] == "client"  # the robot's nodes listen on its loopback: out of reach
+    assert session(local, ros_connect=("tcp/robot1.local:7447",)) == ("client", ["tcp/robot1.local:7447"], [])
+    assert session(remote, ros_connect=("tcp/[::1]:7447",))[0] == "peer"
+    listening = BusSettings(mode="peer", listen=("tcp/127.0.0.1:7460",))
+    assert session(listening)[:2] == ("peer", [])  # nothing to connect to: the bus's mode
+    assert session(listening)[2] != ["tcp/127.0.0.1:7460"]  # never the bus's own listener

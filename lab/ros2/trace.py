@@ -1,0 +1,147 @@
+"""The ``ros2`` bridge with a timestamp at each step of its hot paths, for ``lab.ros2.bench --trace``.
+
+    python -m lab.ros2.trace OUT.json [bridge flags...]
+
+Runs ``services.ros2`` unchanged except for wrappers that note ``time.monotonic_ns()`` (the
+system-wide CLOCK_MONOTONIC, the bench's clock too) at these points, and writes them to
+``OUT.json`` when the bridge exits:
+
+* cmd_vel, keyed by the command's ``seq``: ``motion_in`` (the bus callback, decoded),
+  ``ros_put`` / ``ros_put_done`` (around the Zenoh put of the CDR Twist).
+* frame, keyed by the colour header stamp: ``colour_in`` (the ROS-side callback, payload
+  copied out of Zenoh), ``frame_put`` (the RGBDFrame built), ``frame_encoded`` (msgpack),
+  ``frame_wrapped`` (in shared memory), ``frame_put_done`` (the Zenoh put returned).
+"""
+
+from __future__ import annotations
+
+import json
+import struct
+import sys
+import threading
+import time
+from collections import defaultdict
+from collections.abc import Callable
+from typing import Any
+
+import services.ros2.__main__ as bridge_main
+from services.ros2 import cdr
+from services.ros2.service import Ros2Bridge
+from services.ros2.wire import RosPublisher, RosWire
+from shared import bus as bus_module
+from shared.codec import encode
+from shared.schemas import RGBDFrame
+
+EVENTS: dict[str, dict[int, int]] = defaultdict(dict)
+_current = threading.local()
+
+
+def note(event: str, key: int) -> None:
+    EVENTS[event].setdefault(key, time.monotonic_ns())
+
+
+def header_stamp_ns(payload: bytes) -> int:
+    """The header stamp of a CDR message that starts with a std_msgs/Header (after the 4-byte
+    encapsulation): int32 sec, uint32 nanosec."""
+    sec, nanosec = struct.unpack_from("<iI", payload, 4)
+    return sec * 1_000_000_000 + nanosec
+
+
+CMD_STEPS = ("motion_in", "ros_put", "ros_put_done")
+FRAME_STEPS = ("colour_in", "frame_put", "frame_encoded", "frame_wrapped", "frame_put_done")
+
+
+def _chain(label: str, points: tuple[str, ...], events: dict[str, dict[str, int]], sent: dict[int, int],
+           arrived: dict[int, int]) -> list[tuple[str, list[int]]]:
+    """Deltas between consecutive points, from the bench's put to its callback, per message."""
+    names = ("put", *points, "received")
+    out = []
+    for first, second in zip(names, names[1:], strict=False):
+        values = []
+        for key, start in sent.items():
+            stamps = {"put": start, "received": arrived.get(key)}
+            stamps.update({p: events.get(p, {}).get(str(key)) for p in points})
+            a, b = stamps[first], stamps[second]
+            if a is not None and b is not None:
+                values.append(b - a)
+        out.append((f"{label}: {first} -> {second}", values))
+    return out
+
+
+def steps(events: dict[str, dict[str, int]], cmd_sent: dict[int, int], cmd_arrived: dict[int, int],
+          frame_sent: dict[int, int], frame_arrived: dict[int, int]) -> list[tuple[str, list[int]]]:
+    """(step, ns per message) of both paths, in order."""
+    return (_chain("cmd_vel", CMD_STEPS, events, cmd_sent, cmd_arrived)
+            + _chain("frame", FRAME_STEPS, events, frame_sent, frame_arrived))
+
+
+def install() -> None:
+    on_motion = Ros2Bridge.on_motion
+
+    def traced_on_motion(self: Ros2Bridge, command: Any) -> None:
+        note("motion_in", command.seq)
+        _current.seq = command.seq
+        try:
+            on_motion(self, command)
+        finally:
+            _current.seq = None
+
+    ros_put = RosPublisher.put
+
+    def traced_ros_put(self: RosPublisher, payload: bytes, wall_ns: int | None = None) -> None:
+        seq = getattr(_current, "seq", None)
+        if seq is not None:
+            note("ros_put", seq)
+        ros_put(self, payload, wall_ns)
+        if seq is not None:
+            note("ros_put_done", seq)
+
+    subscribe = RosWire.subscribe
+
+    def traced_subscribe(self: RosWire, name: str, msgtype: str, callback: Callable[[bytes], None]) -> Any:
+        if name != self.settings.colour_topic or msgtype != cdr.IMAGE:
+            return subscribe(self, name, msgtype, callback)
+
+        def on_colour(payload: bytes) -> None:
+            note("colour_in", header_stamp_ns(payload))
+            callback(payload)
+        return subscribe(self, name, msgtype, on_colour)
+
+    frame_put = bus_module.Publisher.put
+
+    def traced_frame_put(self: bus_module.Publisher, message: Any) -> None:
+        if not isinstance(message, RGBDFrame):
+            frame_put(self, message)
+            return
+        stamp = message.stamp_ns
+        note("frame_put", stamp)
+        payload = encode(message, compress=self._compress)
+        note("frame_encoded", stamp)
+        wrapped = self._bus.shm.wrap(payload)
+        note("frame_wrapped", stamp)
+        self._publisher.put(wrapped)
+        note("frame_put_done", stamp)
+        self._bus.last_put = time.monotonic()
+        self.sent += 1
+
+    Ros2Bridge.on_motion = traced_on_motion  # type: ignore[method-assign]
+    RosPublisher.put = traced_ros_put  # type: ignore[method-assign]
+    RosWire.subscribe = traced_subscribe  # type: ignore[method-assign]
+    bus_module.Publisher.put = traced_frame_put  # type: ignore[method-assign]
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = sys.argv[1:] if argv is None else argv
+    if not args:
+        raise SystemExit("usage: python -m lab.ros2.trace OUT.json [bridge flags...]")
+    out, flags = args[0], args[1:]
+    install()
+    try:
+        return bridge_main.main(flags)
+    finally:
+        with open(out, "w", encoding="utf-8") as handle:
+            json.dump({event: {str(k): v for k, v in stamps.items()} for event, stamps in EVENTS.items()}, handle)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
