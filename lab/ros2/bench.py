@@ -43,7 +43,7 @@ import zenoh
 
 from deploy.supervisor import wait_for_port
 from lab.ros2 import trace
-from lab.ros2.robot import VGA, Mode, RosNode, camera_messages, pixels
+from lab.ros2.robot import VGA, CameraNode, CameraStream, Mode, RosNode, camera_messages, now_ns, pixels
 from services.ros2 import cdr, mapping
 from services.ros2.frames import FrameAssembler
 from services.ros2.settings import Ros2Settings
@@ -51,8 +51,6 @@ from shared.bus import ZenohBus
 from shared.codec import decode
 from shared.schemas import Health, RGBDFrame, VelocityCommand
 from shared.settings import BusSettings, free_tcp_port
-
-now_ns = time.monotonic_ns
 
 
 def ms(values: list[int]) -> list[float]:
@@ -85,8 +83,9 @@ class Arrivals:
             return [self.at[key] - start for key, start in sent.items() if key in self.at]
 
 
-def bench_commands(bus: ZenohBus, direct: ZenohBus, robot: RosNode, args: argparse.Namespace
-                   ) -> tuple[dict[int, int], Arrivals, Arrivals]:
+def bench_commands(bus: ZenohBus, direct: ZenohBus, robot: RosNode, args: argparse.Namespace,
+                   camera: CameraNode | None = None) -> tuple[dict[int, int], Arrivals, Arrivals]:
+    """Commands through the bridge and one hop; with ``camera``, while it streams frames."""
     through, straight = Arrivals(), Arrivals()
 
     def on_twist(sample: zenoh.Sample) -> None:
@@ -94,9 +93,12 @@ def bench_commands(bus: ZenohBus, direct: ZenohBus, robot: RosNode, args: argpar
         twist = cdr.deserialize(sample.payload.to_bytes(), cdr.TWIST)
         through.note(int(round(twist.angular.z * 1e4)), arrived)
 
-    robot.subscribe(robot.settings.cmd_vel_topic, cdr.TWIST, on_twist)
+    unsubscribe = robot.subscribe(robot.settings.cmd_vel_topic, cdr.TWIST, on_twist)
     sub = direct.subscribe(direct.keys.cmd_vel, lambda c: straight.note(c.seq, now_ns()))
     sent: dict[int, int] = {}
+    stop = threading.Event()
+    streaming = threading.Thread(target=camera.stream_until, args=(stop, args.frame_rate), daemon=True) \
+        if camera is not None else None
     with bus.publisher(bus.keys.cmd_vel) as out, sub:
         deadline = time.monotonic() + 60.0
         while 0 not in through.at or 0 not in straight.at:  # the whole path works
@@ -104,6 +106,8 @@ def bench_commands(bus: ZenohBus, direct: ZenohBus, robot: RosNode, args: argpar
                 raise SystemExit("the bridge never delivered a command")
             out.put(command(0))
             time.sleep(0.1)
+        if streaming is not None:
+            streaming.start()
         for index in range(1, args.warm_up + args.commands + 1):
             message = command(index)
             start = now_ns()
@@ -111,14 +115,17 @@ def bench_commands(bus: ZenohBus, direct: ZenohBus, robot: RosNode, args: argpar
             if index > args.warm_up:
                 sent[index] = start
             time.sleep(1.0 / args.command_rate)
+        stop.set()
+        if streaming is not None:
+            streaming.join()
         time.sleep(0.5)
+    unsubscribe()
     return sent, through, straight
 
 
-def bench_frames(bus: ZenohBus, camera: RosNode, consumer: RosNode, args: argparse.Namespace
+def bench_frames(bus: ZenohBus, camera: CameraNode, consumer: RosNode, args: argparse.Namespace
                  ) -> tuple[dict[int, int], Arrivals, Arrivals]:
     """Sent colour stamps; arrivals through the bridge and at a second ROS node."""
-    s = camera.settings
     through, plain = Arrivals(), Arrivals()
 
     def on_image(sample: zenoh.Sample) -> None:
@@ -129,28 +136,21 @@ def bench_frames(bus: ZenohBus, camera: RosNode, consumer: RosNode, args: argpar
         arrived = now_ns()
         through.note(decode(payload, RGBDFrame).stamp_ns, arrived)
 
-    info_pub = camera.publisher(s.camera_info_topic, cdr.CAMERA_INFO)
-    depth_pub = camera.publisher(s.depth_topic, cdr.IMAGE)
-    colour_pub = camera.publisher(s.colour_topic, cdr.IMAGE)
-    consumer.subscribe(s.colour_topic, cdr.IMAGE, on_image)
+    unsubscribe = consumer.subscribe(camera.node.settings.colour_topic, cdr.IMAGE, on_image)
     sent: dict[int, int] = {}
     with bus.subscribe_raw(bus.keys.frames.key, on_frame):
         deadline = time.monotonic() + 10.0
         # zenoh 1.10's stub types matching_status as bool; at run time it is a MatchingStatus
-        while not colour_pub.matching_status.matching and time.monotonic() < deadline:  # type: ignore[attr-defined]
+        while not camera.colour.matching_status.matching and time.monotonic() < deadline:  # type: ignore[attr-defined]
             time.sleep(0.01)
         time.sleep(1.0)  # the consumer's subscription too
         for seq in range(args.warm_up + args.frames):
-            stamp = time.time_ns()
-            info, depth, colour = camera_messages(seq, stamp)
-            camera.put(info_pub, info)
-            camera.put(depth_pub, depth)
-            start = now_ns()
-            camera.put(colour_pub, colour)
+            stamp, start = camera.put(seq)
             if seq >= args.warm_up:
                 sent[stamp] = start
             time.sleep(1.0 / args.frame_rate)
         time.sleep(0.5)
+    unsubscribe()
     return sent, through, plain
 
 
@@ -234,7 +234,7 @@ def main(argv: list[str] | None = None) -> int:
         settings = Ros2Settings(wire=args.wire)
         client = BusSettings(mode="client", connect=(endpoint,), robot_id=robot_id)
         base = RosNode(endpoint, settings, robot_mode, "bench-base")
-        camera = RosNode(endpoint, settings, robot_mode, "bench-camera")
+        camera = CameraNode(RosNode(endpoint, settings, robot_mode, "bench-camera"), CameraStream())
         consumer = RosNode(endpoint, settings, robot_mode, "bench-consumer")
         with ZenohBus(client) as bus, ZenohBus(client) as direct:
             health: list[Health] = []
@@ -243,9 +243,11 @@ def main(argv: list[str] | None = None) -> int:
             cmd_sent, cmd_through, cmd_direct = bench_commands(bus, direct, base, args)
             frame_sent, frame_through, frame_plain = bench_frames(bus, camera, consumer, args)
             frame_direct = bench_direct_frames(bus, direct, args)
+            with bus.subscribe_raw(bus.keys.frames.key, lambda *_: None):  # the tracker's subscription
+                mixed_sent, mixed_through, mixed_direct = bench_commands(bus, direct, base, args, camera)
             time.sleep(1.2)
             watch.close()
-        for node in (base, camera, consumer):
+        for node in (base, camera.node, consumer):
             node.close()
     finally:
         if bridge is not None:
@@ -260,15 +262,28 @@ def main(argv: list[str] | None = None) -> int:
     print("| path | n | median | p99 |\n|---|---|---|---|")
     print(row("cmd_vel: VelocityCommand put -> Twist received, through the bridge", through_cmd))
     print(row("cmd_vel: the same command one hop, no bridge", one_hop_cmd))
+    print(row("cmd_vel while frames flow: through the bridge", ms(mixed_through.latencies(mixed_sent))))
+    print(row("cmd_vel while frames flow: the same command one hop, no bridge", ms(mixed_direct.latencies(mixed_sent))))
     print(row("frame: colour Image put -> RGBDFrame received, through the bridge", through_frame))
     print(row("frame: the colour Image one hop to another ROS node", one_hop_image))
-    print(row("frame: an RGBDFrame one hop on the humanfollow bus, no bridge", ms(frame_direct)))
+    print(row("frame: an RGBDFrame one hop on the humanfollow bus, no bridge (put incl. encoding)", ms(frame_direct)))
     print(row("bridge work: map + serialise one Twist", ms(twist_work)))
     print(row("bridge work: deserialise + convert + build one 640x480 RGBDFrame", ms(frame_work)))
+    direct_frame = ms(frame_direct)
     added_cmd = statistics.median(through_cmd) - statistics.median(one_hop_cmd)
-    added_frame = statistics.median(through_frame) - statistics.median(one_hop_image)
-    print(f"\nadded by the bridge, median through it minus median without it: cmd_vel {added_cmd:.3f} ms "
-          f"(goal <= 1), frame {added_frame:.3f} ms (goal <= 3)")
+    added_frame = statistics.median(through_frame) - statistics.median(direct_frame)
+    added_over_image = statistics.median(through_frame) - statistics.median(one_hop_image)
+    print("\nadded by the bridge, median through it minus median of the one-hop path without it:")
+    print(f"  cmd_vel {added_cmd:.3f} ms (goal <= 1): the bridge and its hop to the robot")
+    print(f"  frame {added_frame:.3f} ms (goal <= 3) over a humanfollow camera's RGBDFrame one hop: the bridge "
+          "and the robot's hop to it, as for cmd_vel")
+    print(f"  frame {added_over_image:.3f} ms over the robot's Image one hop to another ROS node: the bridge "
+          "and its hop to humanfollow")
+    print("paired, per message (the same sample on both paths), median (p99):")
+    for name, sent, a, b in (("cmd_vel", cmd_sent, cmd_through, cmd_direct),
+                             ("frame over the Image one hop", frame_sent, frame_through, frame_plain)):
+        pairs = [(a.at[k] - b.at[k]) / 1e6 for k in sent if k in a.at and k in b.at]
+        print(f"  {name}: {statistics.median(pairs):.3f} ({np.percentile(pairs, 99):.3f}) ms")
     print(f"not received: {args.commands - len(through_cmd)} commands, {args.frames - len(through_frame)} frames")
     if health:
         h = health[-1]
@@ -276,10 +291,10 @@ def main(argv: list[str] | None = None) -> int:
               f"rejected={h.rejected} {h.detail}")
     if args.trace:
         steps = json.loads(trace_file.read_text(encoding="utf-8"))
-        print("\nwhere the time goes (trace inside the bridge), ms\n")
+        print("\nwhere the time goes (trace inside the bridge)\n")
         print("| step | n | median | p99 |\n|---|---|---|---|")
         for name, values in trace.steps(steps, cmd_sent, cmd_through.at, frame_sent, frame_through.at):
-            print(row(name, ms(values)))
+            print(row(name, values))
         trace_file.unlink()
         trace_file.parent.rmdir()
     return 0

@@ -9,6 +9,8 @@ not pass through ``rmw_zenohd``. ``client`` routes everything through the router
 from __future__ import annotations
 
 import json
+import struct
+import threading
 import time
 from collections.abc import Callable
 from typing import Literal
@@ -21,6 +23,8 @@ from services.ros2.settings import Ros2Settings
 from shared.schemas import CameraIntrinsics
 
 Mode = Literal["peer", "client"]
+now_ns = time.monotonic_ns
+"""The bench's one clock: CLOCK_MONOTONIC, system-wide, so every process's stamps compare."""
 VGA = CameraIntrinsics(fx=575.0, fy=575.0, cx=319.5, cy=239.5, width=640, height=480)
 
 
@@ -58,8 +62,15 @@ class RosNode:
         self._declared.append(publisher)
         return publisher
 
-    def subscribe(self, topic: str, msgtype: str, callback: Callable[[zenoh.Sample], None]) -> None:
-        self._declared.append(self.session.declare_subscriber(self.key(topic, msgtype, subscribe=True), callback))
+    def subscribe(self, topic: str, msgtype: str, callback: Callable[[zenoh.Sample], None]) -> Callable[[], None]:
+        """Declare a subscriber; returns what undeclares it."""
+        subscriber = self.session.declare_subscriber(self.key(topic, msgtype, subscribe=True), callback)
+        self._declared.append(subscriber)
+
+        def undeclare() -> None:
+            self._declared.remove(subscriber)
+            subscriber.undeclare()
+        return undeclare
 
     def put(self, publisher: zenoh.Publisher, payload: bytes) -> None:
         attachment = None
@@ -104,3 +115,49 @@ def camera_messages(seq: int, stamp_ns: int) -> tuple[bytes, bytes, bytes]:
     return (cdr.serialize(camera_info(stamp_ns), cdr.CAMERA_INFO),
             cdr.serialize(image(stamp_ns, "16UC1", depth), cdr.IMAGE),
             cdr.serialize(image(stamp_ns, "rgb8", rgb), cdr.IMAGE))
+
+
+def restamped(payload: bytes, stamp_ns: int) -> bytes:
+    """A CDR message that starts with a std_msgs/Header, with its stamp replaced."""
+    out = bytearray(payload)
+    struct.pack_into("<iI", out, 4, *divmod(stamp_ns, 1_000_000_000))
+    return bytes(out)
+
+
+class CameraStream:
+    """``distinct`` frames serialised once, restamped per put, so the bench spends its CPU (and
+    GIL) on sending and timing, not on making pixels while the other paths are measured."""
+
+    def __init__(self, distinct: int = 8) -> None:
+        self.frames = [camera_messages(seq, 0) for seq in range(distinct)]
+
+    def messages(self, seq: int, stamp_ns: int) -> tuple[bytes, bytes, bytes]:
+        info, depth, colour = self.frames[seq % len(self.frames)]
+        return restamped(info, stamp_ns), restamped(depth, stamp_ns), restamped(colour, stamp_ns)
+
+
+class CameraNode:
+    """The robot's camera driver: CameraInfo, depth, then colour of each frame (``CameraStream``)."""
+
+    def __init__(self, node: RosNode, stream: CameraStream) -> None:
+        s = node.settings
+        self.node, self.stream = node, stream
+        self.info = node.publisher(s.camera_info_topic, cdr.CAMERA_INFO)
+        self.depth = node.publisher(s.depth_topic, cdr.IMAGE)
+        self.colour = node.publisher(s.colour_topic, cdr.IMAGE)
+
+    def put(self, seq: int) -> tuple[int, int]:
+        """(the colour header stamp, the monotonic ns its put started)."""
+        stamp = time.time_ns()
+        info, depth, colour = self.stream.messages(seq, stamp)
+        self.node.put(self.info, info)
+        self.node.put(self.depth, depth)
+        start = now_ns()
+        self.node.put(self.colour, colour)
+        return stamp, start
+
+    def stream_until(self, stop: threading.Event, rate: float) -> None:
+        seq = 0
+        while not stop.wait(1.0 / rate):
+            self.put(seq)
+            seq += 1

@@ -16,6 +16,7 @@ system-wide CLOCK_MONOTONIC, the bench's clock too) at these points, and writes 
 from __future__ import annotations
 
 import json
+import resource
 import struct
 import sys
 import threading
@@ -25,7 +26,7 @@ from collections.abc import Callable
 from typing import Any
 
 import services.ros2.__main__ as bridge_main
-from services.ros2 import cdr
+from services.ros2 import cdr, frames
 from services.ros2.service import Ros2Bridge
 from services.ros2.wire import RosPublisher, RosWire
 from shared import bus as bus_module
@@ -38,6 +39,8 @@ _current = threading.local()
 
 def note(event: str, key: int) -> None:
     EVENTS[event].setdefault(key, time.monotonic_ns())
+    EVENTS[f"{event}@cpu"].setdefault(key, time.thread_time_ns())
+    EVENTS[f"{event}@faults"].setdefault(key, resource.getrusage(resource.RUSAGE_THREAD).ru_minflt)
 
 
 def header_stamp_ns(payload: bytes) -> int:
@@ -48,31 +51,41 @@ def header_stamp_ns(payload: bytes) -> int:
 
 
 CMD_STEPS = ("motion_in", "ros_put", "ros_put_done")
-FRAME_STEPS = ("colour_in", "frame_put", "frame_encoded", "frame_wrapped", "frame_put_done")
+FRAME_STEPS = ("colour_in", "colour_decoded", "colour_pixels", "depth_pixels", "frame_put", "frame_encoded",
+               "frame_wrapped", "frame_put_done")
 
 
 def _chain(label: str, points: tuple[str, ...], events: dict[str, dict[str, int]], sent: dict[int, int],
-           arrived: dict[int, int]) -> list[tuple[str, list[int]]]:
-    """Deltas between consecutive points, from the bench's put to its callback, per message."""
+           arrived: dict[int, int]) -> list[tuple[str, list[float]]]:
+    """Per message: the bridge thread's CPU ms and minor page faults from the first point to the
+    last, then the ms between consecutive points, from the bench's put to its callback."""
+    out: list[tuple[str, list[float]]] = []
+    for counter, what, scale in (("cpu", "CPU ms of the bridge's thread", 1e-6), ("faults", "minor page faults", 1.0)):
+        start, end = events.get(f"{points[0]}@{counter}", {}), events.get(f"{points[-1]}@{counter}", {})
+        out.append((f"{label}: {what}, {points[0]} -> {points[-1]}",
+                    [scale * (end[str(k)] - start[str(k)]) for k in sent if str(k) in end and str(k) in start]))
     names = ("put", *points, "received")
-    out = []
     for first, second in zip(names, names[1:], strict=False):
         values = []
-        for key, start in sent.items():
-            stamps = {"put": start, "received": arrived.get(key)}
+        for key, put_ns in sent.items():
+            stamps = {"put": put_ns, "received": arrived.get(key)}
             stamps.update({p: events.get(p, {}).get(str(key)) for p in points})
             a, b = stamps[first], stamps[second]
             if a is not None and b is not None:
-                values.append(b - a)
-        out.append((f"{label}: {first} -> {second}", values))
+                values.append((b - a) / 1e6)
+        out.append((f"{label}: {first} -> {second}, ms", values))
     return out
 
 
 def steps(events: dict[str, dict[str, int]], cmd_sent: dict[int, int], cmd_arrived: dict[int, int],
-          frame_sent: dict[int, int], frame_arrived: dict[int, int]) -> list[tuple[str, list[int]]]:
-    """(step, ns per message) of both paths, in order."""
+          frame_sent: dict[int, int], frame_arrived: dict[int, int]) -> list[tuple[str, list[float]]]:
+    """(step, value per message) of both paths, in order."""
     return (_chain("cmd_vel", CMD_STEPS, events, cmd_sent, cmd_arrived)
             + _chain("frame", FRAME_STEPS, events, frame_sent, frame_arrived))
+
+
+def header_stamp_ns_of(msg: Any) -> int:
+    return int(msg.header.stamp.sec) * 1_000_000_000 + int(msg.header.stamp.nanosec)
 
 
 def install() -> None:
@@ -107,6 +120,21 @@ def install() -> None:
             callback(payload)
         return subscribe(self, name, msgtype, on_colour)
 
+    deserialize = cdr.deserialize
+
+    def traced_deserialize(payload: bytes, msgtype: str, distro: Any = "jazzy") -> Any:
+        msg = deserialize(payload, msgtype, distro)
+        if msgtype == cdr.IMAGE and str(msg.encoding) == "rgb8":
+            note("colour_decoded", header_stamp_ns(payload))
+        return msg
+
+    def traced_pixels(convert: Callable[..., Any], event: str) -> Callable[..., Any]:
+        def run(msg: Any, *args: Any) -> Any:
+            out = convert(msg, *args)
+            note(event, header_stamp_ns_of(msg))
+            return out
+        return run
+
     frame_put = bus_module.Publisher.put
 
     def traced_frame_put(self: bus_module.Publisher, message: Any) -> None:
@@ -124,6 +152,9 @@ def install() -> None:
         self._bus.last_put = time.monotonic()
         self.sent += 1
 
+    cdr.deserialize = traced_deserialize
+    frames.colour_to_rgb = traced_pixels(frames.colour_to_rgb, "colour_pixels")
+    frames.depth_to_mm = traced_pixels(frames.depth_to_mm, "depth_pixels")
     Ros2Bridge.on_motion = traced_on_motion  # type: ignore[method-assign]
     RosPublisher.put = traced_ros_put  # type: ignore[method-assign]
     RosWire.subscribe = traced_subscribe  # type: ignore[method-assign]
