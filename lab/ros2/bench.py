@@ -43,7 +43,7 @@ import zenoh
 
 from deploy.supervisor import wait_for_port
 from lab.ros2 import trace
-from lab.ros2.robot import VGA, CameraNode, CameraStream, Mode, RosNode, camera_messages, now_ns, pixels
+from lab.ros2.robot import VGA, CameraNode, CameraStream, Mode, RosNode, now_ns, pixels
 from services.ros2 import cdr, mapping
 from services.ros2.frames import FrameAssembler
 from services.ros2.settings import Ros2Settings
@@ -162,11 +162,12 @@ def bench_direct_frames(bus: ZenohBus, direct: ZenohBus, args: argparse.Namespac
         arrivals.note(decode(payload, RGBDFrame).seq, arrived)
 
     sent: dict[int, int] = {}
+    images = [pixels(seq) for seq in range(8)]  # made per frame, they would slow the put down 3-6x (allocation)
     with bus.publisher(bus.keys.frames) as out, direct.subscribe_raw(bus.keys.frames.key, on_frame):
         out.wait_for_subscribers(10.0)
         time.sleep(0.5)
         for seq in range(1, args.warm_up + args.frames + 1):
-            rgb, depth = pixels(seq)
+            rgb, depth = images[seq % len(images)]
             frame = RGBDFrame(stamp_ns=time.time_ns(), seq=seq, intrinsics=VGA, rgb=rgb, depth=depth)
             start = now_ns()
             out.put(frame)
@@ -187,8 +188,9 @@ def bridge_work(count: int) -> tuple[list[int], list[int]]:
         twist_ns.append(time.perf_counter_ns() - start)
     assembler = FrameAssembler(pair_tolerance_s=0.02, max_age_s=10.0, frame_id="camera", with_depth=True,
                                compressed=False, clock_ns=time.time_ns)
+    stream = CameraStream()
     for seq in range(min(count, 60)):
-        info, depth, colour = camera_messages(seq, time.time_ns())
+        info, depth, colour = stream.messages(seq, time.time_ns())
         start = time.perf_counter_ns()
         assembler.on_camera_info(cdr.deserialize(info, cdr.CAMERA_INFO))
         assembler.on_depth(cdr.deserialize(depth, cdr.IMAGE))
