@@ -2,28 +2,24 @@
 
     python -m lab.ros2.bench [--commands 1000] [--frames 300] [--wire rmw_zenoh|bridge] [--trace]
 
-A Zenoh router (``deploy.router``, standing in for the robot's ``rmw_zenohd``) and the bridge
-(``python -m services.ros2``) run as their own processes on loopback; this process plays motion
-(a humanfollow client of the router), the camera's humanfollow consumer and the robot's ROS 2
-nodes (``lab.ros2.robot``: peers, as rmw_zenoh opens them, unless ``--robot-mode client``), so
-one clock (CLOCK_MONOTONIC, ``time.monotonic_ns``) times both ends. The first ``--warm-up``
-commands and frames of each path are sent but not counted.
+A Zenoh router (``deploy.router``, standing in for ``rmw_zenohd``) and the bridge (``python -m
+services.ros2``) run as their own processes on loopback; this process plays motion and the
+camera's consumer (humanfollow clients of the router) and the robot's ROS 2 nodes
+(``lab.ros2.robot``: peers, as rmw_zenoh opens them, unless ``--robot-mode client``), so one clock
+(CLOCK_MONOTONIC, ``time.monotonic_ns``) times both ends. The first ``--warm-up`` messages of
+each path are sent but not counted.
 
-* cmd_vel: ``Publisher.put`` of a ``VelocityCommand`` on ``motion/cmd_vel`` -> the ``Twist``
-  (rmw_zenoh key and attachment) in the robot node's callback.
-* frame: the robot's camera node puts CameraInfo, the 16UC1 depth ``Image``, then the rgb8
-  colour ``Image`` (CDR serialised beforehand, as a driver does) -> the ``RGBDFrame`` in the
-  callback of a humanfollow subscriber on ``camera/frame``; timed from the start of the colour
-  put (the frame cannot exist earlier).
+* cmd_vel: the put of a ``VelocityCommand`` on ``motion/cmd_vel`` -> the ``Twist`` in the robot
+  node's callback; alone, then while frames flow.
+* frame: the camera node puts CameraInfo, the 16UC1 depth ``Image``, then the rgb8 colour
+  ``Image`` (serialised beforehand, as a driver does) -> the ``RGBDFrame`` in the callback of a
+  humanfollow subscriber; timed from the start of the colour put.
 
-*Added* is the difference of the medians with the path that exists without the bridge, measured
-in the same run the same way: for cmd_vel, the same command one hop to a second humanfollow
-client through the same router (as if motion spoke to the base directly); for a frame, the colour
-``Image`` reaching a second ROS node (another session, the same mode as the robot's: what any ROS
-consumer of the camera gets). The RGBDFrame one hop on the humanfollow bus (shared memory) and
-the bridge's own work per message (map + serialise a Twist; deserialise, convert and build one
-RGBDFrame, in this process) are printed for comparison. ``--trace`` runs the bridge as
-``lab.ros2.trace`` and prints where the time goes, step by step.
+*Added* is the median through the bridge minus the median of the one-hop path without it, in the
+same run: for cmd_vel the same command to a second humanfollow client (as if motion spoke to the
+base directly); for a frame, a humanfollow camera's ``RGBDFrame`` one hop (the path the bridge
+replaces), and the colour ``Image`` reaching a second ROS node (what any ROS consumer gets).
+``--trace`` runs the bridge as ``lab.ros2.trace`` and prints where the time goes, step by step.
 """
 
 from __future__ import annotations
@@ -43,7 +39,7 @@ import zenoh
 
 from deploy.supervisor import wait_for_port
 from lab.ros2 import trace
-from lab.ros2.robot import VGA, CameraNode, CameraStream, Mode, RosNode, now_ns, pixels
+from lab.ros2.robot import VGA, CameraNode, CameraStream, Mode, RosNode, now_ns, one_hop, pixels
 from services.ros2 import cdr, mapping
 from services.ros2.frames import FrameAssembler
 from services.ros2.settings import Ros2Settings
@@ -207,6 +203,7 @@ def parse(argv: list[str] | None) -> argparse.Namespace:
     parser.add_argument("--frames", type=int, default=300, help="640x480 RGB-D frames counted (default %(default)s)")
     parser.add_argument("--frame-rate", type=float, default=15.0, help="Hz (default %(default)s)")
     parser.add_argument("--warm-up", type=int, default=30, help="messages sent first and not counted, per path")
+    parser.add_argument("--hops", type=int, default=1000, help="Twists per one-hop reference, client and peer")
     parser.add_argument("--wire", choices=("rmw_zenoh", "bridge"), default="rmw_zenoh")
     parser.add_argument("--ros-mode", choices=("peer", "client"), default=None,
                         help="the bridge's ROS-side session (default: the bridge's own default)")
@@ -249,6 +246,7 @@ def main(argv: list[str] | None = None) -> int:
                 mixed_sent, mixed_through, mixed_direct = bench_commands(bus, direct, base, args, camera)
             time.sleep(1.2)
             watch.close()
+        hops = {mode: one_hop(endpoint, settings, mode, args.hops, 100.0) for mode in ("client", "peer")}
         for node in (base, camera.node, consumer):
             node.close()
     finally:
@@ -269,6 +267,8 @@ def main(argv: list[str] | None = None) -> int:
     print(row("frame: colour Image put -> RGBDFrame received, through the bridge", through_frame))
     print(row("frame: the colour Image one hop to another ROS node", one_hop_image))
     print(row("frame: an RGBDFrame one hop on the humanfollow bus, no bridge (put incl. encoding)", ms(frame_direct)))
+    print(row("one hop between two ROS nodes as router clients (a Twist)", ms(hops["client"])))
+    print(row("one hop between two ROS nodes as peers, a direct link (a Twist)", ms(hops["peer"])))
     print(row("bridge work: map + serialise one Twist", ms(twist_work)))
     print(row("bridge work: deserialise + convert + build one 640x480 RGBDFrame", ms(frame_work)))
     direct_frame = ms(frame_direct)

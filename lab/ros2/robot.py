@@ -161,3 +161,37 @@ class CameraNode:
         while not stop.wait(1.0 / rate):
             self.put(seq)
             seq += 1
+
+
+def one_hop(endpoint: str, settings: Ros2Settings, mode: Mode, count: int, rate: float) -> list[int]:
+    """ns from put to callback of a Twist between two ROS nodes of ``mode`` (peers link directly,
+    clients go through the router); the first tenth is warm-up."""
+    talker = RosNode(endpoint, settings, mode, "hop-talker")
+    listener = RosNode(endpoint, settings, mode, "hop-listener")
+    arrived: dict[int, int] = {}
+    twist = cdr.types()[cdr.TWIST]
+    vector = cdr.types()["geometry_msgs/msg/Vector3"]
+    try:
+        def on_twist(sample: zenoh.Sample) -> None:
+            at = now_ns()
+            arrived.setdefault(int(cdr.deserialize(sample.payload.to_bytes(), cdr.TWIST).linear.x), at)
+
+        listener.subscribe("hop", cdr.TWIST, on_twist)
+        publisher = talker.publisher("hop", cdr.TWIST)
+        deadline = time.monotonic() + 10.0
+        # zenoh 1.10's stub types matching_status as bool; at run time it is a MatchingStatus
+        while not publisher.matching_status.matching and time.monotonic() < deadline:  # type: ignore[attr-defined]
+            time.sleep(0.01)
+        time.sleep(1.0)  # gossip: the peers' direct link
+        sent: dict[int, int] = {}
+        for index in range(count):
+            payload = cdr.serialize(twist(linear=vector(x=float(index), y=0.0, z=0.0),
+                                          angular=vector(x=0.0, y=0.0, z=0.0)), cdr.TWIST)
+            sent[index] = now_ns()
+            talker.put(publisher, payload)
+            time.sleep(1.0 / rate)
+        time.sleep(0.3)
+    finally:
+        talker.close()
+        listener.close()
+    return [arrived[i] - start for i, start in sent.items() if i in arrived and i >= count // 10]
