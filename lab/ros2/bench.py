@@ -80,8 +80,8 @@ class Arrivals:
 
 
 def bench_commands(bus: ZenohBus, direct: ZenohBus, robot: RosNode, args: argparse.Namespace,
-                   camera: CameraNode | None = None) -> tuple[dict[int, int], Arrivals, Arrivals]:
-    """Commands through the bridge and one hop; with ``camera``, while it streams frames."""
+                   camera: CameraNode | None = None, first: int = 1) -> tuple[dict[int, int], Arrivals, Arrivals]:
+    """Commands ``first``... through the bridge and one hop; with ``camera``, while it streams frames."""
     through, straight = Arrivals(), Arrivals()
 
     def on_twist(sample: zenoh.Sample) -> None:
@@ -104,11 +104,11 @@ def bench_commands(bus: ZenohBus, direct: ZenohBus, robot: RosNode, args: argpar
             time.sleep(0.1)
         if streaming is not None:
             streaming.start()
-        for index in range(1, args.warm_up + args.commands + 1):
+        for index in range(first, first + args.warm_up + args.commands):
             message = command(index)
             start = now_ns()
             out.put(message)
-            if index > args.warm_up:
+            if index >= first + args.warm_up:
                 sent[index] = start
             time.sleep(1.0 / args.command_rate)
         stop.set()
@@ -243,7 +243,8 @@ def main(argv: list[str] | None = None) -> int:
             frame_sent, frame_through, frame_plain = bench_frames(bus, camera, consumer, args)
             frame_direct = bench_direct_frames(bus, direct, args)
             with bus.subscribe_raw(bus.keys.frames.key, lambda *_: None):  # the tracker's subscription
-                mixed_sent, mixed_through, mixed_direct = bench_commands(bus, direct, base, args, camera)
+                mixed_sent, mixed_through, mixed_direct = bench_commands(bus, direct, base, args, camera,
+                                                                       first=args.warm_up + args.commands + 1)
             time.sleep(1.2)
             watch.close()
         hops = {mode: one_hop(endpoint, settings, mode, args.hops, 100.0) for mode in ("client", "peer")}
@@ -295,7 +296,9 @@ def main(argv: list[str] | None = None) -> int:
         steps = json.loads(trace_file.read_text(encoding="utf-8"))
         print("\nwhere the time goes (trace inside the bridge)\n")
         print("| step | n | median | p99 |\n|---|---|---|---|")
-        for name, values in trace.steps(steps, cmd_sent, cmd_through.at, frame_sent, frame_through.at):
+        for name, values in trace.steps(steps, {"cmd_vel": (cmd_sent, cmd_through.at),
+                                                "cmd_vel while frames flow": (mixed_sent, mixed_through.at),
+                                                "frame": (frame_sent, frame_through.at)}):
             print(row(name, values))
         trace_file.unlink()
         trace_file.parent.rmdir()

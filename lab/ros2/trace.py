@@ -77,11 +77,14 @@ def _chain(label: str, points: tuple[str, ...], events: dict[str, dict[str, int]
     return out
 
 
-def steps(events: dict[str, dict[str, int]], cmd_sent: dict[int, int], cmd_arrived: dict[int, int],
-          frame_sent: dict[int, int], frame_arrived: dict[int, int]) -> list[tuple[str, list[float]]]:
-    """(step, value per message) of both paths, in order."""
-    return (_chain("cmd_vel", CMD_STEPS, events, cmd_sent, cmd_arrived)
-            + _chain("frame", FRAME_STEPS, events, frame_sent, frame_arrived))
+def steps(events: dict[str, dict[str, int]], paths: dict[str, tuple[dict[int, int], dict[int, int]]]
+          ) -> list[tuple[str, list[float]]]:
+    """(step, value per message) of each path (label: (sent, arrived)), in order; a label
+    starting with "frame" is a frame, any other a command."""
+    out: list[tuple[str, list[float]]] = []
+    for label, (sent, arrived) in paths.items():
+        out += _chain(label, FRAME_STEPS if label.startswith("frame") else CMD_STEPS, events, sent, arrived)
+    return out
 
 
 def header_stamp_ns_of(msg: Any) -> int:
