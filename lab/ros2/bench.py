@@ -273,6 +273,8 @@ def main(argv: list[str] | None = None) -> int:
     print(row("bridge work: map + serialise one Twist", ms(twist_work)))
     print(row("bridge work: deserialise + convert + build one 640x480 RGBDFrame", ms(frame_work)))
     direct_frame = ms(frame_direct)
+    if not all((through_cmd, one_hop_cmd, through_frame, direct_frame, one_hop_image)):
+        raise SystemExit("a path delivered nothing: no figures (see the table above)")
     added_cmd = statistics.median(through_cmd) - statistics.median(one_hop_cmd)
     added_frame = statistics.median(through_frame) - statistics.median(direct_frame)
     added_over_image = statistics.median(through_frame) - statistics.median(one_hop_image)
@@ -286,7 +288,7 @@ def main(argv: list[str] | None = None) -> int:
     for name, sent, a, b in (("cmd_vel", cmd_sent, cmd_through, cmd_direct),
                              ("frame over the Image one hop", frame_sent, frame_through, frame_plain)):
         pairs = [(a.at[k] - b.at[k]) / 1e6 for k in sent if k in a.at and k in b.at]
-        print(f"  {name}: {statistics.median(pairs):.3f} ({np.percentile(pairs, 99):.3f}) ms")
+        print(f"  {name}: {statistics.median(pairs):.3f} ({np.percentile(pairs, 99):.3f}) ms, n={len(pairs)}")
     print(f"not received: {args.commands - len(through_cmd)} commands, {args.frames - len(through_frame)} frames")
     if health:
         h = health[-1]
