@@ -39,7 +39,7 @@ import zenoh
 
 from deploy.supervisor import wait_for_port
 from lab.ros2 import trace
-from lab.ros2.robot import VGA, CameraNode, CameraStream, Mode, RosNode, now_ns, one_hop, pixels
+from lab.ros2.robot import VGA, Arrivals, CameraNode, CameraStream, Mode, RosNode, now_ns, one_hop, pixels
 from services.ros2 import cdr, mapping
 from services.ros2.frames import FrameAssembler
 from services.ros2.settings import Ros2Settings
@@ -61,22 +61,6 @@ def row(name: str, values: list[float]) -> str:
 
 def command(index: int) -> VelocityCommand:
     return VelocityCommand(stamp_ns=time.time_ns(), seq=index, linear=0.2, angular=index * 1e-4, reason="following")
-
-
-class Arrivals:
-    """First arrival per key, noted on a transport thread."""
-
-    def __init__(self) -> None:
-        self.at: dict[int, int] = {}
-        self._lock = threading.Lock()
-
-    def note(self, key: int, at: int) -> None:
-        with self._lock:
-            self.at.setdefault(key, at)  # heartbeats repeat a command: keep its first arrival
-
-    def latencies(self, sent: dict[int, int]) -> list[int]:
-        with self._lock:
-            return [self.at[key] - start for key, start in sent.items() if key in self.at]
 
 
 def bench_commands(bus: ZenohBus, direct: ZenohBus, robot: RosNode, args: argparse.Namespace,

@@ -195,3 +195,19 @@ def one_hop(endpoint: str, settings: Ros2Settings, mode: Mode, count: int, rate:
         talker.close()
         listener.close()
     return [arrived[i] - start for i, start in sent.items() if i in arrived and i >= count // 10]
+
+
+class Arrivals:
+    """First arrival per key, noted on a transport thread."""
+
+    def __init__(self) -> None:
+        self.at: dict[int, int] = {}
+        self._lock = threading.Lock()
+
+    def note(self, key: int, at: int) -> None:
+        with self._lock:
+            self.at.setdefault(key, at)  # heartbeats repeat a command: keep its first arrival
+
+    def latencies(self, sent: dict[int, int]) -> list[int]:
+        with self._lock:
+            return [self.at[key] - start for key, start in sent.items() if key in self.at]
