@@ -41,7 +41,10 @@ class WatchdogSettings(BaseModel):
         default=0.8, gt=0.0, description="no Health this long -> silent, s (Health comes every 0.25 s; at 1.0 s a "
         "SIGSTOPped service was restarted 2.08-2.10 s after the signal on a loaded 2-core machine, over the 2 s goal)")
     stall_s: float = Field(
-        default=3.0, gt=0.0, description="progress unchanged this long while inputs arrive -> stalled, s")
+        default=1.5, gt=0.0,
+        description="progress unchanged this long while inputs arrive -> stalled, s (restart within the 2 s "
+                    "goal; a loop step longer than this must be announced as a long step, as the tracker's "
+                    "initialisation is)")
     startup_stall_s: float = Field(
         default=20.0, gt=0.0,
         description="the same for a loop that has not turned once yet (progress 0: imports, models, set-up), s; "
