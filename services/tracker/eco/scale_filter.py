@@ -4,7 +4,7 @@ Each scale sample is the target region at one scale, resampled bilinearly (sub-p
 a fixed small size and described by fHOG (cell 4), one column per scale. The features are compressed with an
 orthonormal basis (QR) of the running-average sample and windowed over the scale axis; the
 response is upsampled in the Fourier domain to the interpolated scale grid (33 scales, step
-1.02) and its maximum taken there.
+1.02), its maximum taken there and refined by a parabola through the two neighbours.
 """
 
 from __future__ import annotations
@@ -132,8 +132,9 @@ class ScaleFilter:
         sample_f = self._project(self.basis, self._samples_once(image, centre, base_size, scale, reuse=False))
         response_f = np.sum(self.numerator_f * sample_f, axis=0) / (self.denominator_f + self.settings.scale_lambda)
         response = np.real(np.fft.ifft(resize_spectrum(response_f, len(self.interp_exponents))))
-        # the maximum on the interpolated grid; no sub-step refinement: a parabola through
-        # noisy neighbours lets the scale creep every frame (measured: lower OTB success)
+        # the maximum on the interpolated grid, refined by a parabola through its neighbours
+        # (the reference's do_poly_interp); without it a change under half a step (1 %) a
+        # frame is rounded away and a slowly growing or shrinking target is followed late
         best = int(np.argmax(response))
         exponent = self.interp_exponents[best]
         if self.settings.scale_parabolic_refinement:

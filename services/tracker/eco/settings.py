@@ -95,11 +95,12 @@ class EcoSettings(BaseModel):
         32.0 * 16.0, gt=0, description="Maximum area (pixels^2) of the resampled target in scale samples.")
     scale_hog_cell_size: int = Field(4, ge=2, description="fHOG cell size of the scale samples.")
     scale_parabolic_refinement: bool = Field(
-        False,
-        description="Refine the scale maximum by a parabola through its two interpolated neighbours (the fDSST "
-                    "ports' do_poly_interp). Off: on the nine OTB targets it moved single targets by up to 0.08 "
-                    "either way (Bolt, Soccer up; Jogging-2, Football1 down) without a consistent gain "
-                    "(docs/tracker.md, settings table).")
+        True,
+        description="Refine the scale maximum by a parabola through its two interpolated neighbours (the reference "
+                    "OTB_HC do_poly_interp = true; the vertex stays within half a step). On: on the nine OTB targets, "
+                    "each run from three first boxes shifted by 1 px (python -m lab.tracker.sweep), the mean success "
+                    "AUC is 0.646 against 0.625 with the maximum alone, higher from every shifted box, and Soccer no "
+                    "longer collapses (0.48 against 0.27); Football1 and Jogging-2 lose 0.02-0.03 (docs/tracker.md).")
     scale_area_prefilter: bool = Field(
         False,
         description="Area-average the region of the scale samples to the model size before the 17 bilinear warps "

@@ -33,8 +33,9 @@ def path(frame: int) -> tuple[float, float]:
     return (160 + 60 * np.sin(2 * np.pi * frame / 100), 120 + 40 * np.sin(2 * np.pi * frame / 70))
 
 
-def run(frames: list[np.ndarray], box: tuple[float, float, float, float], learn: bool = True) -> list[TrackResult]:
-    tracker = EcoTracker(EcoSettings())
+def run(frames: list[np.ndarray], box: tuple[float, float, float, float], learn: bool = True,
+        settings: EcoSettings | None = None) -> list[TrackResult]:
+    tracker = EcoTracker(settings or EcoSettings())
     tracker.initialize(frames[0], box)
     results = []
     for frame in frames[1:]:
@@ -172,13 +173,16 @@ def test_scale_samples_reused_only_when_identical(monkeypatch) -> None:
         return original(self, *args)
 
     monkeypatch.setattr(scale_filter.ScaleFilter, "samples", counting)
-    reused = [r.box for r in run(frames, box)]
+    # the maximum alone leaves the scale unchanged on most frames (the parabola moves it a little on
+    # nearly every one): the reuse is exercised without it, and checked exact with it
+    settings = [EcoSettings(scale_parabolic_refinement=False), EcoSettings()]
+    reused = [[r.box for r in run(frames, box, settings=s)] for s in settings]
     calls_with_reuse = len(computed)
     monkeypatch.setattr(scale_filter.ScaleFilter, "_samples_once",
                         lambda self, image, centre, base, scale, reuse: self.samples(image, centre, base, scale))
     computed.clear()
-    assert [r.box for r in run(frames, box)] == reused
-    assert len(computed) == 1 + 2 * 40 > calls_with_reuse  # fewer extractions, same result
+    assert [[r.box for r in run(frames, box, settings=s)] for s in settings] == reused
+    assert len(computed) == 2 * (1 + 2 * 40) > calls_with_reuse  # fewer extractions, same result
 
     monkeypatch.setattr(scale_filter.ScaleFilter, "_samples_once", original_once)
     tracker = EcoTracker(EcoSettings())
@@ -193,7 +197,7 @@ def test_scale_samples_reused_only_when_identical(monkeypatch) -> None:
 
 
 def test_scale_options_still_estimate_a_1_3_change() -> None:
-    """The measured-but-off scale options (parabola, area pre-filter) work: same 1.3x within 5 %."""
+    """The scale options together (parabola, the off area pre-filter, a smaller model): same 1.3x within 5 %."""
     background, target = textures(1)
     scales = [1.0 + 0.3 * min(i / 60.0, 1.0) for i in range(81)]
     frames = [render(background, target, (160.0 + 10 * np.sin(i / 9), 120.0), s) for i, s in enumerate(scales)]
