@@ -12,7 +12,7 @@ from collections.abc import Iterator
 from pathlib import Path
 from typing import Literal
 
-from services.sim.scenarios import get_scenario
+from services.sim.scenarios import Scenario, get_scenario
 from services.sim.simulation import SimSettings, Simulation
 from shared.codec import encode
 from shared.keys import Keys, Topic
@@ -23,10 +23,11 @@ NEVER_S = 1e9
 """Flush interval that never triggers: chunks are cut by size, independent of wall time."""
 
 
-def render_messages(scenario_name: str, seed: int, settings: SimSettings, keys: Keys,
+def render_messages(scenario_name: str | Scenario, seed: int, settings: SimSettings, keys: Keys,
                     duration_s: float | None = None) -> Iterator[tuple[Topic, RGBDFrame | GroundTruth | RobotPose]]:
     """(topic, message) for every frame of an open-loop run: frame, truth, odometry, SLAM pose."""
-    sim = Simulation(get_scenario(scenario_name), seed, settings, closed_loop=False)
+    scenario = get_scenario(scenario_name) if isinstance(scenario_name, str) else scenario_name
+    sim = Simulation(scenario, seed, settings, closed_loop=False)
     frames = sim.frame_count if duration_s is None else int(round(duration_s * settings.fps))
     for step in sim.run(frames):
         yield keys.frames, step.frame
@@ -35,7 +36,7 @@ def render_messages(scenario_name: str, seed: int, settings: SimSettings, keys: 
         yield keys.slam_pose, step.slam
 
 
-def render_to_mcap(scenario_name: str, seed: int, out: Path, settings: SimSettings, keys: Keys,
+def render_to_mcap(scenario_name: str | Scenario, seed: int, out: Path, settings: SimSettings, keys: Keys,
                    duration_s: float | None = None, compress: bool = False,
                    codec: Literal["foxglove", "raw"] = "foxglove") -> int:
     """Write the open-loop render into ``out``; returns the number of messages written.

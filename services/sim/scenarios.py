@@ -1,33 +1,49 @@
-"""The named scenarios, after the experiments of Han & Peng (Figs. 8-13).
+"""Scenarios as files: a world (map), its people and their scripts, in YAML.
 
-Every scenario starts with the target standing about 2 m in front of the robot, facing it, for
-two seconds (face enrolment and tracker initialisation), then plays its script. The seed varies
-the walking pace (+-5 %), textures and sensor noise, never the plot.
+A scenario file is one :class:`Scenario` written out (``services/sim/scenario_files/*.yaml`` are
+the shipped ones; ``distractor.yaml`` shows every kind of field)::
 
-The scripts are written for a robot that follows (the motion service's defaults: 1.2 m behind,
-at most ~1.2 m/s, no obstacle avoidance). ``turn_and_fast``, ``short_disappearance`` and
-``indoor_route`` get away with an escape leg faster than the base (2.2 m/s). In
-``long_disappearance`` and ``distractor`` the target loses the robot the way a walking person
-does: after ~10 s of steady following at 0.85 m/s (a pace at which the motion service's
-stopping-distance cap still lets the robot hold 1.2 m) she walks along the hall's north wall, turns
-through the doorway and back west behind the wall; the trailing robot, cutting the corner after
-her, ends up ~0.5 m short of the door and the west door frame hides her. She returns into the
-doorway ~1.3 m from where that robot stops (lockstep, seed 1: at x 4.3-4.45, y 3.45-3.6, facing
-75-95 degrees), in its view and facing it, and walks on round it on an arc before leaving
-through the corridor, so the robot turns first and then drives through the middle of the doorway,
-clear of its frame. Their open-loop follower (``follow_pursuit``) drives like the motion service,
-so recordings show the same story; the others keep the trail follower.
+    name: my_scenario
+    suite: extra                 # paper: one of the paper's experiments, ./run demo runs them
+    description: what happens
+    map_name: hall               # a map of services/sim/maps/, or a map file (relative to this file)
+    duration_s: 20.0
+    robot_start: [1.0, -2.8, 0.0]            # x, y (m), yaw (deg) in the map
+    people:
+      - person_id: target
+        is_target: true
+        looks: {face: astronaut, shirt: {pattern: stripes, colour: [196, 38, 44]}}
+        script:
+          start: [3.0, -2.8]
+          start_yaw_deg: 180.0
+          actions:
+            - {kind: pause, seconds: 2.0}
+            - {kind: walk, to: [7.6, -2.8], speed: 1.2}
+            - {kind: repeat, times: 3, actions: [{kind: turn, yaw_deg: 90}, {kind: pause, seconds: 1}]}
+
+Every named scenario starts with the target standing about 2 m in front of the robot, facing it,
+for two seconds (face enrolment and tracker initialisation), then plays its script. The seed varies
+the walking pace (+-5 %), textures and sensor noise, never the plot. ``python -m services.sim
+--scenario-file F.yaml [--map-file M.yaml]`` runs a file of one's own; a bad file is refused with
+its path and what is wrong in it (:class:`ScenarioFileError`) before anything runs.
 """
 
 from __future__ import annotations
 
-import math
+from collections.abc import Iterator, Mapping
+from pathlib import Path
+from typing import Literal
 
+import pydantic
+import yaml
 from pydantic import BaseModel, ConfigDict, Field
 
 from services.sim.body import Appearance
-from services.sim.textures import TextureSpec
-from services.sim.walking import Pause, Script, Squat, Turn, WaitUntil, Walk
+from services.sim.walking import Script
+from services.sim.world import load_map
+
+SCENARIO_DIR = Path(__file__).parent / "scenario_files"
+"""The named scenarios, one file each (package data)."""
 
 
 class PersonSpec(BaseModel):
@@ -48,7 +64,9 @@ class Scenario(BaseModel):
 
     name: str
     description: str
-    map_name: str = Field(description="map in services/sim/maps/")
+    suite: Literal["paper", "extra"] = Field(default="extra", description="paper: one of the paper's experiments "
+                                                                           "(./run demo runs them); extra: by name")
+    map_name: str = Field(description="map in services/sim/maps/, or a map file's path")
     duration_s: float = Field(gt=0, description="length of the scenario, sim seconds")
     robot_start: tuple[float, float, float] = Field(description="x, y (m), yaw (deg) in the map")
     people: tuple[PersonSpec, ...]
@@ -58,160 +76,116 @@ class Scenario(BaseModel):
     follow_pursuit: bool = Field(default=False, description="open-loop follower drives straight at the target with "
                                                             "the motion service's law instead of along its trail")
 
-
-TARGET_LOOKS = Appearance(face="astronaut", hair=(122, 92, 58),
-                          shirt=TextureSpec(pattern="stripes", colour=(196, 38, 44), colour2=(236, 232, 222),
-                                            period_m=0.09),
-                          trousers=TextureSpec(pattern="denim", colour=(44, 58, 104)))
-LOOKALIKE = Appearance(face="pexels_langer", hair=(150, 112, 74), height_scale=0.98,
-                       shirt=TARGET_LOOKS.shirt, trousers=TARGET_LOOKS.trousers)
-"""Dressed like the target, but another face."""
-PASSER_BY = Appearance(face="pexels_langer", hair=(150, 112, 74), height_scale=1.02,
-                       shirt=TextureSpec(pattern="checks", colour=(40, 92, 160), colour2=(226, 220, 200),
-                                         period_m=0.12),
-                       trousers=TextureSpec(pattern="solid", colour=(52, 50, 48)))
+    @pydantic.model_validator(mode="after")
+    def _one_target(self) -> Scenario:
+        targets = [p.person_id for p in self.people if p.is_target]
+        if len(targets) != 1:
+            raise ValueError(f"a scenario has exactly one person with is_target: true, this one has {len(targets)}"
+                             f"{': ' + ', '.join(targets) if targets else ''}")
+        ids = [p.person_id for p in self.people]
+        if len(set(ids)) != len(ids):
+            raise ValueError(f"person_id must be unique, got {ids}")
+        return self
 
 
-def _target(start: tuple[float, float], robot: tuple[float, float, float], actions: list) -> PersonSpec:
-    """The target, starting face to face with the robot (enrolment), then acting."""
-    facing = math.degrees(math.atan2(robot[1] - start[1], robot[0] - start[0]))
-    return PersonSpec(person_id="target", looks=TARGET_LOOKS, is_target=True,
-                      script=Script(start=start, start_yaw_deg=facing,
-                                    actions=tuple([Pause(seconds=2.0)] + actions)))
+class ScenarioFileError(ValueError):
+    """A scenario or map file that cannot be used: its path and what is wrong in it."""
 
 
-def _turn_and_fast() -> Scenario:
-    robot = (0.0, -1.0, 0.0)
-    return Scenario(
-        name="turn_and_fast", map_name="hall", duration_s=16.0, robot_start=robot,
-        description="Fig. 8: the target walks off, moves quickly sideways and turns around twice.",
-        people=(_target((2.0, -1.0), robot, [
-            Walk(to=(3.6, -1.2), speed=1.2), Walk(to=(4.8, -0.4), speed=1.8), Turn(yaw_deg=180),
-            Pause(seconds=1.2), Walk(to=(5.0, -1.7), speed=1.6), Turn(yaw_deg=0),
-            Walk(to=(6.0, -0.9), speed=1.6), Turn(yaw_deg=170), Pause(seconds=1.0),
-            Walk(to=(5.4, 0.3), speed=1.7), Turn(yaw_deg=180), Pause(seconds=2.0)]),),
-        follow_max_speed=1.0)
+def _read_yaml(path: Path, what: str) -> dict:
+    try:
+        text = path.read_text(encoding="utf-8")
+    except OSError as error:
+        raise ScenarioFileError(f"{what} file {path}: cannot be read ({error.strerror or error})") from None
+    try:
+        data = yaml.safe_load(text)
+    except yaml.YAMLError as error:
+        raise ScenarioFileError(f"{what} file {path}: not valid YAML: {error}") from None
+    if not isinstance(data, dict):
+        raise ScenarioFileError(f"{what} file {path}: expected a mapping of fields at the top, "
+                                f"got {type(data).__name__}")
+    return data
 
 
-def _short_disappearance() -> Scenario:
-    robot = (1.0, -2.8, 0.0)
-    return Scenario(
-        name="short_disappearance", map_name="hall", duration_s=16.0, robot_start=robot,
-        description="Fig. 9: the target hurries off (faster than the base), steps behind a pillar (hidden "
-                    "about a second), comes back out towards the robot and faces it.",
-        people=(_target((3.0, -2.8), robot, [
-            Walk(to=(7.6, -2.8), speed=2.2), Walk(to=(7.6, -1.5), speed=1.2), Pause(seconds=0.2),
-            Walk(to=(7.45, -2.75), speed=1.2), Turn(yaw_deg=175), Pause(seconds=8.0)]),),
-        follow_distance_m=1.2, follow_max_speed=1.2)
+def _problems(error: pydantic.ValidationError) -> str:
+    return "; ".join(f"{'.'.join(str(p) for p in e['loc']) or '(top)'}: {e['msg']}" for e in error.errors())
 
 
-DOOR_X = 4.9
-"""Centre of the hall's doorway (x 4.3-5.5 in its north wall, y = 4); the corridor is behind it."""
-WALK = 0.85
-"""Steady walking pace, m/s."""
-RETURN_SPOT = (4.6, 4.85)
-"""Just inside the doorway, ~1.3 m ahead of where the following robot stops. Closed loop it stops
-facing 75-100 deg (lockstep runs of distractor and long_disappearance); her head is wholly inside
-the image here from those poses, where at x = 4.75 the image border cut it when the robot faced
-98-100 deg."""
-FACING_ROBOT = -105.0
-"""Heading at the return spot that faces the stopped robot."""
+def _resolve_map(map_name: str, base: Path) -> str:
+    """A map name stays a name; a map file path is made absolute, relative to ``base``."""
+    if not Path(map_name).suffix:
+        return map_name
+    path = Path(map_name)
+    return str(path if path.is_absolute() else (base / path).resolve())
 
 
-def _along_the_wall_and_through_the_door(hide_x: float) -> list:
-    """From the enrolment spot 2 m north of the robot: north across the hall, east along its north
-    wall to the doorway, through it and back west behind the wall to ``hide_x``. The robot trailing
-    ~1.3 m behind along the wall sees her turn into the doorway and the west wall hide her."""
-    return [Walk(to=(1.5, 0.0), speed=0.6), Walk(to=(1.5, 3.3), speed=WALK), Walk(to=(DOOR_X, 3.3), speed=WALK),
-            Walk(to=(DOOR_X, 4.45), speed=WALK), Walk(to=(hide_x, 4.45), speed=WALK)]
+def check_map(map_name: str, origin: str) -> None:
+    """Load the map once so a missing or bad one is reported now, with ``origin``."""
+    try:
+        load_map(map_name)
+    except OSError as error:
+        raise ScenarioFileError(f"{origin}: map {map_name!r} cannot be read ({error.strerror or error})") from None
+    except yaml.YAMLError as error:
+        raise ScenarioFileError(f"{origin}: map {map_name!r} is not valid YAML: {error}") from None
+    except pydantic.ValidationError as error:
+        raise ScenarioFileError(f"{origin}: map {map_name!r} is not a valid map: {_problems(error)}") from None
 
 
-def _back_in_the_doorway_and_on() -> list:
-    """Back east behind the wall into the doorway, facing the robot that stopped short of it (face
-    re-identification); then round the robot to its right, on an arc at about the follow distance
-    (the robot turns rather than drives, so it sets off towards the middle of the doorway, clear of
-    its frame), and away through the corridor with the robot following."""
-    return [Walk(to=(4.1, 4.7), speed=WALK), Walk(to=RETURN_SPOT, speed=0.6), Turn(yaw_deg=FACING_ROBOT),
-            Pause(seconds=2.0), Turn(yaw_deg=-65.0), Pause(seconds=0.4), Walk(to=(5.15, 4.62), speed=0.5),
-            Walk(to=(5.45, 4.3), speed=0.5), Walk(to=(6.1, 4.9), speed=WALK), Walk(to=(6.6, 5.3), speed=WALK),
-            Walk(to=(8.2, 5.3), speed=WALK), Pause(seconds=1.0)]
+def load_scenario_file(path: str | Path) -> Scenario:
+    """The scenario of a YAML file, validated, its map checked; :class:`ScenarioFileError` if not."""
+    path = Path(path)
+    data = _read_yaml(path, "scenario")
+    try:
+        scenario = Scenario.model_validate(data)
+    except pydantic.ValidationError as error:
+        raise ScenarioFileError(f"scenario file {path}: {_problems(error)}") from None
+    scenario = scenario.model_copy(update={"map_name": _resolve_map(scenario.map_name, path.parent)})
+    check_map(scenario.map_name, f"scenario file {path}")
+    return scenario
 
 
-def _long_disappearance() -> Scenario:
-    robot = (1.5, -2.6, 90.0)
-    return Scenario(
-        name="long_disappearance", map_name="hall", duration_s=32.0, robot_start=robot,
-        description="Fig. 10: the target walks across the hall and along its wall, turns through the door and "
-                    "back behind the wall, stays out of view ~6 s, comes back into the doorway facing the robot "
-                    "and walks on.",
-        people=(_target((1.5, -0.6), robot, _along_the_wall_and_through_the_door(2.9) + [WaitUntil(time_s=19.0)]
-                        + _back_in_the_doorway_and_on()),),
-        follow_distance_m=1.2, follow_max_speed=1.2, follow_pursuit=True)
+def with_map_file(scenario: Scenario, map_file: str | Path) -> Scenario:
+    """``scenario`` in the world of ``map_file`` (checked now)."""
+    path = Path(map_file).resolve()
+    check_map(str(path), "map file")
+    return scenario.model_copy(update={"map_name": str(path)})
 
 
-def _distractor() -> Scenario:
-    robot = (1.5, -2.6, 90.0)
-    return Scenario(
-        name="distractor", map_name="hall", duration_s=34.0, robot_start=robot,
-        description="Figs. 11-12: the target walks across the hall and along its wall, turns through the door and "
-                    "back behind the wall; a person dressed like the target comes the same way into the doorway, "
-                    "faces the robot, turns away and leaves; later the target comes back into the doorway, faces "
-                    "the robot and walks on.",
-        people=(
-            _target((1.5, -0.6), robot, _along_the_wall_and_through_the_door(2.9) + [WaitUntil(time_s=21.5)]
-                    + _back_in_the_doorway_and_on()),
-            PersonSpec(person_id="lookalike", looks=LOOKALIKE, script=Script(
-                start=(-0.3, 5.4), start_yaw_deg=0.0, actions=(
-                    WaitUntil(time_s=12.5), Walk(to=(4.1, 4.8), speed=1.0), Walk(to=RETURN_SPOT, speed=0.6),
-                    Turn(yaw_deg=FACING_ROBOT), Pause(seconds=1.5), Turn(yaw_deg=150.0), Pause(seconds=0.5),
-                    Walk(to=(3.6, 5.5), speed=1.0), Walk(to=(-0.3, 5.5), speed=1.1)))),
-        ),
-        follow_distance_m=1.2, follow_max_speed=1.2, follow_pursuit=True)
+class _Catalogue(Mapping[str, Scenario]):
+    """The named scenarios of ``SCENARIO_DIR`` in one suite (or all), read on first use."""
+
+    def __init__(self, suite: str | None) -> None:
+        self._suite = suite
+        self._loaded: dict[str, Scenario] | None = None
+
+    def _all(self) -> dict[str, Scenario]:
+        if self._loaded is None:
+            every = [load_scenario_file(p) for p in sorted(SCENARIO_DIR.glob("*.yaml"))]
+            for scenario, path in zip(every, sorted(SCENARIO_DIR.glob("*.yaml")), strict=True):
+                if scenario.name != path.stem:
+                    raise ScenarioFileError(f"scenario file {path}: name {scenario.name!r} is not the file's stem")
+            order = {name: i for i, name in enumerate(PAPER_ORDER)}
+            every.sort(key=lambda s: (order.get(s.name, len(order)), s.name))
+            self._loaded = {s.name: s for s in every if self._suite is None or s.suite == self._suite}
+        return self._loaded
+
+    def __getitem__(self, name: str) -> Scenario:
+        return self._all()[name]
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(self._all())
+
+    def __len__(self) -> int:
+        return len(self._all())
 
 
-def _indoor_route() -> Scenario:
-    robot = (0.6, 2.6, 0.0)
-    return Scenario(
-        name="indoor_route", map_name="apartment", duration_s=40.0, robot_start=robot,
-        description="Fig. 13: a long route from the living room through a corridor into a bedroom, with "
-                    "turns, a squat (a passer-by crosses meanwhile) and a long disappearance (the target "
-                    "hurries into the bedroom and round the corner), then it shows itself again.",
-        people=(
-            _target((2.6, 2.6), robot, [
-                Walk(to=(4.6, 3.4), speed=1.0), Walk(to=(6.8, 2.6), speed=1.0), Walk(to=(10.4, 1.8), speed=1.0),
-                Turn(yaw_deg=90), Squat(seconds=2.0), Walk(to=(10.7, 4.1), speed=2.2),
-                Walk(to=(11.0, 4.7), speed=2.2), Walk(to=(13.5, 4.6), speed=2.2), WaitUntil(time_s=24.0),
-                Walk(to=(12.2, 5.5), speed=1.0), Turn(yaw_deg=-128), Pause(seconds=3.0),
-                Walk(to=(11.0, 7.8), speed=1.0), Turn(yaw_deg=-90), Pause(seconds=3.0)]),
-            PersonSpec(person_id="passer_by", looks=PASSER_BY, script=Script(
-                start=(13.5, 1.6), start_yaw_deg=180.0, actions=(
-                    WaitUntil(time_s=7.0), Walk(to=(11.0, 1.6), speed=1.1), Walk(to=(11.0, 3.9), speed=1.1),
-                    Walk(to=(10.7, 5.0), speed=1.1), Walk(to=(13.3, 9.3), speed=1.1)))),
-        ),
-        follow_distance_m=1.2, follow_max_speed=1.2)
-
-
-def _face_to_face() -> Scenario:
-    """Not the paper's: for the fault-injection suite (tests/closed_loop/test_faults.py)."""
-    robot = (1.0, -2.8, 0.0)
-    sway: list = []
-    for _ in range(40):
-        for y in (-2.45, -3.15):
-            sway += [Walk(to=(3.4, y), speed=0.5), Turn(yaw_deg=180.0), Pause(seconds=2.5)]
-    return Scenario(
-        name="face_to_face", map_name="hall", duration_s=360.0, robot_start=robot,
-        description="The target faces the robot ~1.2 m away and steps 0.7 m to one side and back, again and "
-                    "again (the robot turns after her): following with her face in view most of the time.",
-        people=(_target((3.4, -2.8), robot, sway),),
-        follow_distance_m=1.2, follow_max_speed=1.2)
-
-
-SCENARIOS = {s.name: s for s in (_turn_and_fast(), _short_disappearance(), _long_disappearance(),
-                                 _distractor(), _indoor_route())}
+PAPER_ORDER = ("turn_and_fast", "short_disappearance", "long_disappearance", "distractor", "indoor_route")
+"""The paper's order (Figs. 8-13), which ``./run demo`` follows; other scenarios come after, by name."""
+SCENARIOS: Mapping[str, Scenario] = _Catalogue("paper")
 """The paper's scenarios (``./run demo`` runs them all)."""
-EXTRA_SCENARIOS = {s.name: s for s in (_face_to_face(),)}
+EXTRA_SCENARIOS: Mapping[str, Scenario] = _Catalogue("extra")
 """Scenarios for tests beyond the paper's, run only by name."""
-ALL_SCENARIOS = {**SCENARIOS, **EXTRA_SCENARIOS}
+ALL_SCENARIOS: Mapping[str, Scenario] = _Catalogue(None)
 
 
 def get_scenario(name: str) -> Scenario:
@@ -219,3 +193,16 @@ def get_scenario(name: str) -> Scenario:
         return ALL_SCENARIOS[name]
     except KeyError:
         raise ValueError(f"unknown scenario {name!r}; known: {', '.join(ALL_SCENARIOS)}") from None
+
+
+def resolve_scenario(name: str, scenario_file: Path | None = None, map_file: Path | None = None) -> Scenario:
+    """What the simulator runs: the named scenario or ``scenario_file``, in ``map_file``'s world if given."""
+    scenario = get_scenario(name) if scenario_file is None else load_scenario_file(scenario_file)
+    return scenario if map_file is None else with_map_file(scenario, map_file)
+
+
+def scenario_argument(text: str) -> Scenario:
+    """A tool's positional argument: a scenario name, or a path to a scenario file (``.yaml``)."""
+    if Path(text).suffix in (".yaml", ".yml"):
+        return load_scenario_file(text)
+    return get_scenario(text)

@@ -29,7 +29,7 @@ from typing import Literal
 
 from pydantic import BaseModel, ConfigDict, Field
 
-from services.sim.scenarios import get_scenario
+from services.sim.scenarios import resolve_scenario
 from services.sim.simulation import SimSettings, SimStep, Simulation
 from services.sim.viewer import ContactSheet, Video
 from shared.bus import ZenohBus
@@ -51,7 +51,10 @@ class SimServiceSettings(BaseModel):
 
     model_config = ConfigDict(frozen=True, extra="forbid")
 
-    scenario: str = Field(default="short_disappearance", description="scenario name")
+    scenario: str = Field(default="short_disappearance", description="scenario name (services/sim/scenario_files/)")
+    scenario_file: Path | None = Field(default=None, description="run this scenario file (YAML) instead of the "
+                                                                 "named scenario")
+    map_file: Path | None = Field(default=None, description="a map file (YAML) to use instead of the scenario's map")
     seed: int = Field(default=1, ge=0, description="seed of everything random")
     pacing: Pacing = Field(default="realtime", json_schema_extra={"cli": "choice-flags"},
                            description="realtime: sim time follows the wall clock; fast: as fast as possible; "
@@ -111,7 +114,7 @@ def run(bus: ZenohBus | MemoryBus, settings: SimServiceSettings, stopping: threa
         counters: Counters | None = None) -> int:
     """Run the scenario on ``bus`` until done or ``stopping``; returns the frames published."""
     keys = bus.keys
-    scenario = get_scenario(settings.scenario)
+    scenario = resolve_scenario(settings.scenario, settings.scenario_file, settings.map_file)
     sim = Simulation(scenario, settings.seed, settings.sim, closed_loop=not settings.open_loop)
     total = sim.frame_count if settings.duration_s is None else int(round(settings.duration_s * settings.sim.fps))
     watchers = Watchers(settings)
@@ -154,7 +157,7 @@ def run(bus: ZenohBus | MemoryBus, settings: SimServiceSettings, stopping: threa
                     _wait_for_command(commands, sim, settings, counters, guard, deadman, arrivals)
         finally:
             watchers.close()
-    log.info("published %d frames of %s (seed %d)", published, settings.scenario, settings.seed)
+    log.info("published %d frames of %s (seed %d)", published, scenario.name, settings.seed)
     return published
 
 

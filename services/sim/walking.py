@@ -1,4 +1,4 @@
-"""Scripted motion of a person: walk to waypoints, turn, pause, squat, wait for a time.
+"""Scripted motion of a person: walk to waypoints, turn, pause, squat, wait for a time, repeat.
 
 A script compiles once into time segments; :meth:`Timeline.at` interpolates the body state at any
 sim time. Walking to a waypoint first turns on the spot (people turn fast, ``turn_rate_dps``) and
@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import bisect
 import math
+from collections.abc import Iterable, Iterator
 from dataclasses import dataclass
 from typing import Annotated, Literal
 
@@ -51,7 +52,26 @@ class WaitUntil(_Action):
     time_s: float = Field(ge=0, description="stand still until this sim time")
 
 
-Action = Annotated[Walk | Turn | Pause | Squat | WaitUntil, Field(discriminator="kind")]
+class Repeat(_Action):
+    """The same actions again and again (a scenario file spells a sway or a patrol once)."""
+
+    kind: Literal["repeat"] = "repeat"
+    times: int = Field(ge=1, le=10_000, description="how many times to play ``actions``")
+    actions: tuple[Action, ...] = Field(description="the actions to repeat, in order")
+
+
+Action = Annotated[Walk | Turn | Pause | Squat | WaitUntil | Repeat, Field(discriminator="kind")]
+Repeat.model_rebuild()
+
+
+def flatten(actions: Iterable[Action]) -> Iterator[Action]:
+    """The actions in play order, every ``Repeat`` unrolled."""
+    for action in actions:
+        if isinstance(action, Repeat):
+            for _ in range(action.times):
+                yield from flatten(action.actions)
+        else:
+            yield action
 
 
 class Script(_Action):
@@ -109,7 +129,7 @@ class Timeline:
             dist += math.hypot(x1 - x, y1 - y)
             t, x, y, yaw = t + dt, x1, y1, yaw1
 
-        for action in script.actions:
+        for action in flatten(script.actions):
             if isinstance(action, Walk):
                 dx, dy = action.to[0] - x, action.to[1] - y
                 length = math.hypot(dx, dy)

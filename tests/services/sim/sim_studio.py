@@ -12,7 +12,7 @@ from services.sim.camera_view import CameraSettings, CameraView
 from services.sim.groundtruth import target_truth
 from services.sim.raster import Buffers
 from services.sim.renderer import PersonToDraw, Renderer
-from services.sim.scenarios import LOOKALIKE, TARGET_LOOKS
+from services.sim.scenarios import get_scenario
 from services.sim.sensor import Sensor, SensorSettings
 from services.sim.simulation import SimSettings
 from services.sim.walking import BodyState
@@ -42,8 +42,9 @@ class Studio:
         self.camera = CameraSettings()
         self.renderer = Renderer(load_map("hall"), self.camera, rng)
         self.sensor = Sensor(SensorSettings(), self.camera.width, self.camera.height, rng)
-        self.target = Dresser(TARGET_LOOKS, rng)
-        self.other = Dresser(LOOKALIKE, rng)
+        looks = {p.person_id: p.looks for p in get_scenario("distractor").people}
+        self.target = Dresser(looks["target"], rng)
+        self.other = Dresser(looks["lookalike"], rng)   # dressed like the target, another face
         self.rng = rng
 
     def shoot(self, target_xy: tuple[float, float], target_yaw_deg: float = 180.0,
