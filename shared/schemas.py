@@ -149,9 +149,15 @@ class Reacquired(Message):
     frame_id: str = "camera"
     frame_seq: int = Field(ge=0)
     box: Box = Field(description="segmented upper body, the tracker's new target")
-    face_box: Box
-    similarity: float = Field(ge=-1.0, le=1.0)
+    face_box: Box = Field(description="the matched face; for a body match, the head of the body segment")
+    similarity: float = Field(ge=-1.0, le=1.0, description="face: cosine similarity; body: the body score")
     depth_m: float
+    cue: Literal["face", "body"] = Field(default="face", description="what recognised her")
+    body_score: float | None = Field(default=None, description="body match: its score against the body gallery")
+    body_next_best: float | None = Field(default=None, description="body match: the next-best candidate's score")
+    body_risk: float | None = Field(default=None, description="body match: the look-alike risk it had to beat")
+    body_margin: float | None = Field(default=None, description="body match: score - max(next best, risk)")
+    reason: str = Field(default="", description="why it was accepted")
 
 
 class EnrolRequest(Message):

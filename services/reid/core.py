@@ -19,7 +19,13 @@ Modes, decided on every frame:
   the run ends if the face lies inside the tracked box, otherwise the core emits a correction
   (published as ``TargetInit``, which the tracker accepts even at PL = 0, unlike
   ``Reacquired``): the PSR can recover on background or another person.
-* idle — anything else (PL < 2): no detection runs at all.
+* idle — anything else (PL < 2): no detection runs at all; only the body's look is refreshed
+  (``services.reid.bodyreid``) at ``body.refresh_hz`` while the tracker is sure (PL = 0, learning).
+
+The body re-identifier works beside the face (``services.reid.bodyreid``): it is enrolled on the
+frames of the face enrolment and searched at PL = 2 on the same detections. A face match wins;
+when no face in view matches, a body match accepted by its margin rule reacquires as a face
+match does (``Sighting.body_match`` carries the decision).
 """
 
 from __future__ import annotations
@@ -28,12 +34,14 @@ import logging
 import threading
 import time
 import uuid
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from enum import Enum
 
 import numpy as np
 
 from services.reid.backends import FacePipeline
+from services.reid.bodymatch import BodyDecision, BodyGallery
+from services.reid.bodyreid import BodyReid
 from services.reid.bodyseg import BoxTuple, UpperBody, depth_in_metres, segment_upper_body
 from services.reid.enrol import Enrolment, EnrolStatus
 from services.reid.faces import Face
@@ -60,6 +68,8 @@ class Sighting:
     body: UpperBody
     face_box: BoxTuple
     similarity: float
+    body_match: BodyDecision | None = None
+    """Set when the body, not the face, found her (``face_box`` is then the head's box)."""
 
 
 @dataclass
@@ -73,6 +83,7 @@ class StepResult:
     correction: Sighting | None = None
     enrol_failed: str | None = None
     faces: list[Face] = field(default_factory=list)
+    body_decision: BodyDecision | None = None
 
 
 class ReidCore:
@@ -96,6 +107,8 @@ class ReidCore:
         self._tracker_has_target = False
         self._startup_until_s: float | None = None  # set on the first frame
         self._last_sample_frame: tuple[RGBDFrame, np.ndarray | None] | None = None
+        self.body = BodyReid(settings.body, settings.mount, _body_gallery(settings, gallery))
+        self._body_saved_s = -np.inf
         if gallery is None and settings.enrol_on_start:
             self._pending_enrol = (None,)
 
@@ -183,7 +196,7 @@ class ReidCore:
         mode = self.mode(now_s)
         if mode is Mode.IDLE:
             self._streak = 0
-            return StepResult(mode)
+            return self._refresh_body(frame, now_s)
         rate = self.settings.enrol_rate_hz if mode is Mode.ENROLLING else self.settings.search_rate_hz
         if not self._due(now_s, rate):
             return StepResult(mode)
@@ -206,6 +219,8 @@ class ReidCore:
         )
         if self.enrolment.samples > samples_before:
             self._last_sample_frame = (frame, depth_m)
+            if self.settings.body.enabled and self.enrolment.last_face is not None:
+                self.body.enrol(frame, depth_m, self.enrolment.last_face)
         if status is EnrolStatus.COLLECTING:
             return StepResult(Mode.ENROLLING, faces=faces)
         enrolment, self.enrolment = self.enrolment, None
@@ -214,11 +229,11 @@ class ReidCore:
             if self.gallery is None and self.settings.enrol_on_start:
                 self.request_enrol(None)  # nobody enrolled yet: keep waiting for a person
             return StepResult(Mode.ENROLLING, enrol_failed=enrolment.reason, faces=faces)
-        gallery = Gallery(
+        self.gallery = Gallery(
             person_id=uuid.uuid4().hex[:12], embeddings=enrolment.embeddings(),
             recognizer_sha256=self.models.recognizer_sha256, created_ns=frame.stamp_ns,
         )
-        self.gallery = gallery
+        gallery = self._with_body()
         face = enrolment.last_face
         assert face is not None and self._last_sample_frame is not None
         # the box belongs to the frame of the last sample (the tracker starts on that frame)
@@ -237,19 +252,19 @@ class ReidCore:
                      now_s: float) -> StepResult:
         assert self.gallery is not None
         usable = [f for f in faces if f.box[2] >= self.settings.min_face_px]
-        best_face, best_score = None, -1.0
-        for face in usable:
-            score = self.gallery.similarity(self.models.embed(frame.rgb, face))
-            if score > best_score:
-                best_face, best_score = face, score
+        scored = [(face, self.gallery.similarity(self.models.embed(frame.rgb, face))) for face in usable]
+        best_face, best_score = max(scored, key=lambda fs: fs[1], default=(None, -1.0))
         LOG.debug("frame %d: %d faces, best similarity %.3f (streak %d)", frame.seq, len(usable),
                   best_score, self._streak)
         mode = Mode.VERIFYING if now_s < self._verify_until else Mode.SEARCHING
-        if best_face is None:
-            return StepResult(mode, faces=faces)  # no face seen: neither for nor against
-        if best_score < self.settings.match_threshold:
-            self._streak = 0  # someone else, or not clearly the person: start again
+        if best_face is None or best_score < self.settings.match_threshold:
+            if best_face is not None:
+                self._streak = 0  # someone else, or not clearly the person: start again
+            # no face in view matches: the body may tell (a face on a candidate can veto it)
+            if mode is Mode.SEARCHING and self.settings.body.enabled and len(self.body.gallery):
+                return self._body_search(frame, depth_m, scored, faces, now_s)
             return StepResult(mode, faces=faces)
+        self.body.matcher.reset()   # the face is in view and matches: it decides
         if now_s - self._last_match_s > self.settings.match_gap_s:
             self._streak = 0  # matches too far apart do not count as consecutive
         self._last_match_s = now_s
@@ -283,7 +298,52 @@ class ReidCore:
         self._awaiting_tracker_until = now_s + self.settings.reacquire_hold_s
         return StepResult(Mode.VERIFYING, correction=self._sighting(frame, face, depth_m, score))
 
+    # ---- the body ---------------------------------------------------------------------------
+    def _with_body(self) -> Gallery:
+        """The gallery with the body's current looks (what is stored and published)."""
+        assert self.gallery is not None
+        looks, anchors, risk = self.body.gallery.arrays()
+        self.gallery = replace(self.gallery, body_looks=looks if len(looks) else None, body_anchors=anchors,
+                               body_risk=risk)
+        return self.gallery
+
+    def _refresh_body(self, frame: RGBDFrame, now_s: float) -> StepResult:
+        """Idle: measure the tracked person's look now and then while the tracker is sure."""
+        if self.gallery is None or not self.body.refresh_due(self._last_track, now_s):
+            return StepResult(Mode.IDLE)
+        assert self._last_track is not None
+        depth_m = depth_in_metres(frame.depth, frame.intrinsics.depth_scale)
+        changed = self.body.refresh(frame, depth_m, self._last_track, now_s)
+        if changed and now_s - self._body_saved_s >= self.settings.body_save_s:
+            self._body_saved_s = now_s
+            return StepResult(Mode.IDLE, gallery=self._with_body())
+        return StepResult(Mode.IDLE)
+
+    def _body_search(self, frame: RGBDFrame, depth_m: np.ndarray | None, scored: list[tuple[Face, float]],
+                     faces: list[Face], now_s: float) -> StepResult:
+        decision = self.body.search(frame, depth_m, scored, now_s)
+        LOG.debug("frame %d: %s", frame.seq, decision.summary())
+        if not decision.accepted or decision.segment is None:
+            return StepResult(Mode.SEARCHING, faces=faces, body_decision=decision)
+        segment = decision.segment
+        sighting = Sighting(frame.seq, frame.stamp_ns, UpperBody(segment.box, True, segment.distance_m),
+                            segment.head_box, decision.score, decision)
+        self._awaiting_tracker_until = now_s + self.settings.reacquire_hold_s
+        LOG.info("found the enrolled person by her body: %s", decision.summary())
+        if not self._tracker_has_target:
+            self._tracker_has_target = True
+            return StepResult(Mode.SEARCHING, initial_target=sighting, faces=faces, body_decision=decision)
+        return StepResult(Mode.SEARCHING, reacquired=sighting, faces=faces, body_decision=decision)
+
     def _sighting(self, frame: RGBDFrame, face: Face, depth_m: np.ndarray | None,
                   similarity: float) -> Sighting:
         body = segment_upper_body(depth_m, face.box, self._size(frame), self.settings.segmentation)
         return Sighting(frame.seq, frame.stamp_ns, body, face.box, float(similarity))
+
+
+def _body_gallery(settings: ReidSettings, gallery: Gallery | None) -> BodyGallery | None:
+    """The body part of a stored gallery, if it has one."""
+    if gallery is None or gallery.body_looks is None:
+        return None
+    return BodyGallery.from_arrays(settings.body.match, settings.body.look, gallery.body_looks,
+                                   gallery.body_anchors, gallery.body_risk)

@@ -1,7 +1,9 @@
 """The enrolled person's face gallery: diverse embeddings, matching, atomic persistence.
 
 On disk a gallery is an ``.npz`` file (``embeddings`` N x 128 float32, plus ``person_id``,
-``created_ns``, ``recognizer_sha256`` and ``format_version``). Saving writes a temporary file in
+``created_ns``, ``recognizer_sha256`` and ``format_version``; optionally the body's looks,
+``body_looks`` N x 104 float32 with ``body_anchors`` and ``body_risk``, see
+``services.reid.bodymatch``; a file without them is a face-only gallery). Saving writes a temporary file in
 the same folder, fsyncs it, ``os.replace``-s it over the old file and fsyncs the folder, so a
 crash or SIGKILL at any moment leaves either the old or the new gallery, never a torn one.
 The same file format is used for export and import.
@@ -18,6 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
+from services.reid.body import VECTOR_SIZE as BODY_VECTOR_SIZE
 from services.reid.faces import EMBEDDING_DIM
 
 FORMAT_VERSION = 1
@@ -47,10 +50,20 @@ class Gallery:
     embeddings: np.ndarray
     recognizer_sha256: str
     created_ns: int = 0
+    body_looks: np.ndarray | None = None
+    """The body gallery's looks (``services.reid.bodymatch.BodyGallery.arrays``), None = none."""
+    body_anchors: int = 0
+    body_risk: float = 0.0
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "embeddings", _normalised(self.embeddings))
         self.embeddings.setflags(write=False)
+        if self.body_looks is not None:
+            looks = np.asarray(self.body_looks, dtype=np.float32)
+            if looks.ndim != 2 or looks.shape[1] != BODY_VECTOR_SIZE or not 0 <= self.body_anchors <= len(looks):
+                raise GalleryError(f"body looks must be N x {BODY_VECTOR_SIZE} with at most N anchors, "
+                                   f"got {looks.shape} and {self.body_anchors}")
+            object.__setattr__(self, "body_looks", looks)
 
     def __len__(self) -> int:
         return int(self.embeddings.shape[0])
@@ -111,14 +124,17 @@ def save_gallery(gallery: Gallery, path: Path) -> None:
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     buffer = io.BytesIO()
-    np.savez(
-        buffer,
-        embeddings=gallery.embeddings,
-        person_id=np.array(gallery.person_id),
-        created_ns=np.array(gallery.created_ns, dtype=np.int64),
-        recognizer_sha256=np.array(gallery.recognizer_sha256),
-        format_version=np.array(FORMAT_VERSION, dtype=np.int64),
-    )
+    arrays: dict[str, np.ndarray] = {
+        "embeddings": gallery.embeddings,
+        "person_id": np.array(gallery.person_id),
+        "created_ns": np.array(gallery.created_ns, dtype=np.int64),
+        "recognizer_sha256": np.array(gallery.recognizer_sha256),
+        "format_version": np.array(FORMAT_VERSION, dtype=np.int64),
+    }
+    if gallery.body_looks is not None:
+        arrays |= {"body_looks": gallery.body_looks, "body_anchors": np.array(gallery.body_anchors, dtype=np.int64),
+                   "body_risk": np.array(gallery.body_risk, dtype=np.float64)}
+    np.savez(buffer, **arrays)  # type: ignore[arg-type]  # numpy types allow_pickle among the kwargs
     fd, temp_name = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
     try:
         with os.fdopen(fd, "wb") as handle:
@@ -149,11 +165,15 @@ def load_gallery(path: Path, expected_recognizer_sha256: str) -> Gallery:
                     f"gallery {path} was made with recogniser {sha[:12]}..., not the loaded "
                     f"model {expected_recognizer_sha256[:12]}...: re-enrol the person"
                 )
+            has_body = "body_looks" in data.files
             return Gallery(
                 person_id=str(data["person_id"]),
                 embeddings=np.array(data["embeddings"]),
                 recognizer_sha256=sha,
                 created_ns=int(data["created_ns"]),
+                body_looks=np.array(data["body_looks"]) if has_body else None,
+                body_anchors=int(data["body_anchors"]) if has_body else 0,
+                body_risk=float(data["body_risk"]) if has_body else 0.0,
             )
     except GalleryError:
         raise

@@ -31,6 +31,7 @@ from contextlib import ExitStack
 
 import cv2
 
+from services.reid.bodymatch import BodyDecision
 from services.reid.core import ReidCore, Sighting, StepResult
 from services.reid.gallery import Gallery, save_gallery
 from services.reid.settings import ReidSettings
@@ -69,6 +70,7 @@ class ReidService:
         self._tracker_gone = False
         self._tracker_restarted = threading.Event()
         self._tracker_busy = False
+        self._last_body: BodyDecision | None = None   # the latest body search's decision, for Health
         self._stack = ExitStack()
 
     def __enter__(self) -> ReidService:
@@ -192,7 +194,11 @@ class ReidService:
         elif self.core.gallery is None:
             self.rt.set_state("degraded", "no person enrolled")
         else:
-            self.rt.set_state("running", f"{result.mode.value}, gallery of {len(self.core.gallery)}")
+            self._last_body = result.body_decision or self._last_body
+            body = "" if self._last_body is None else f"; last {self._last_body.summary()}"
+            self.rt.set_state("running", f"{result.mode.value}, gallery of {len(self.core.gallery)} faces and "
+                                         f"{len(self.core.body.gallery)} body looks (look-alike risk "
+                                         f"{self.core.body.gallery.risk:.2f}){body}")
 
     def _store(self, gallery: Gallery) -> None:
         try:
@@ -213,10 +219,16 @@ class ReidService:
                           box=to_box(found.body.box), source="reid")
 
     def _reacquired_message(self, found: Sighting) -> Reacquired:
+        match = found.body_match
         return Reacquired(stamp_ns=found.stamp_ns, seq=self._next_seq(), frame_seq=found.frame_seq,
                           box=to_box(found.body.box), face_box=to_box(found.face_box),
                           similarity=max(-1.0, min(1.0, found.similarity)),
-                          depth_m=found.body.face_depth_m)
+                          depth_m=found.body.face_depth_m, cue="face" if match is None else "body",
+                          body_score=None if match is None else match.score,
+                          body_next_best=None if match is None else match.next_best,
+                          body_risk=None if match is None else match.risk,
+                          body_margin=None if match is None else match.margin,
+                          reason="face match" if match is None else match.summary())
 
     def run(self) -> None:
         while not self.rt.stopping.is_set():

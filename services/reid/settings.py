@@ -7,6 +7,8 @@ from pathlib import Path
 from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
 
 from services.reid.backends import DEFAULT_FACE_MODELS, check_face_models
+from services.reid.bodyreid import BodyReidSettings
+from shared.geometry import CameraMount
 
 
 class SegmentationSettings(BaseModel):
@@ -147,6 +149,10 @@ class ReidSettings(BaseModel):
         5.0, gt=0, description="re-publish the gallery this often (for late subscribers)"
     )
     segmentation: SegmentationSettings = SegmentationSettings()
+    body: BodyReidSettings = BodyReidSettings()
+    body_save_s: float = Field(10.0, gt=0, description="store the gallery at most this often when only the "
+                                                        "body's looks changed")
+    mount: CameraMount = Field(default_factory=CameraMount, description="camera-to-base extrinsics (body heights)")
 
     @field_validator("face_models")
     @classmethod
