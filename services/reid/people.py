@@ -45,11 +45,13 @@ class PeopleSettings(BaseModel):
     jump_per_m: float = Field(0.04, ge=0, description="... plus this much per metre of depth (noise)")
     min_top_m: float = Field(1.2, gt=0, description="lowest head of a person (standing; a squat is not searched)")
     max_top_m: float = Field(2.12, gt=0, description="highest head of a person")
-    min_width_m: float = Field(0.22, gt=0, description="narrowest person seen")
+    min_width_m: float = Field(0.15, gt=0, description="narrowest person seen (side-on)")
     max_width_m: float = Field(0.95, gt=0, description="widest person seen (arms out, side by side = one blob)")
     max_depth_extent_m: float = Field(0.8, gt=0, description="a person is not deeper than this")
     min_pixels: int = Field(120, ge=1, description="smallest region kept, half-resolution pixels")
-    head_ratio: float = Field(0.8, gt=0, le=1, description="head width at most this share of the shoulders")
+    head_ratio: float = Field(0.95, gt=0, le=1, description="head width at most this share of the trunk's "
+                                                            "(side-on, a head is ~0.8 of the trunk; a box's top is 1)")
+    max_head_m: float = Field(0.32, gt=0, description="widest head (its top 14 cm, hair included)")
 
 
 @dataclass(frozen=True)
@@ -144,12 +146,15 @@ def _measure(mask: np.ndarray, points: np.ndarray, depth: np.ndarray, colour: np
     if head.sum() < 6:
         return None
     head_width = float(np.percentile(lateral[head], 95) - np.percentile(lateral[head], 5))
+    trunk = (heights >= top - 0.75) & (heights <= top - 0.26)   # shoulders to hips, arms included
     shoulder = None
     if shoulders.sum() >= 12:
         shoulder = float(np.percentile(lateral[shoulders], 97) - np.percentile(lateral[shoulders], 3))
-        if head_width > settings.head_ratio * shoulder or shoulder < settings.min_width_m:
-            return None
-    elif head_width > 0.32:
+    if trunk.sum() >= 12:
+        trunk_width = float(np.percentile(lateral[trunk], 97) - np.percentile(lateral[trunk], 3))
+        if head_width > settings.head_ratio * trunk_width or trunk_width < settings.min_width_m:
+            return None   # a flat full-width top: furniture, not a head on shoulders
+    if head_width > settings.max_head_m:
         return None
     top_cut = int(stat[cv2.CC_STAT_TOP]) <= 1
     upper = heights >= 0.55 * top

@@ -1,15 +1,15 @@
 # Issue 18. The target leaves as in long_disappearance (along the north wall, through the doorway
-# and back west behind the wall, where the robot, stopped ~0.5 m short of the door, cannot see her),
-# then comes back east behind the wall and crosses the doorway walking on, her right side and then
-# her back to the robot, and away east along the corridor: she never faces the robot again, so only
-# her body can tell she is back. She crosses the doorway east of its middle, so the robot following
-# her sets off through the middle of the doorway, clear of its frame.
+# and back west behind the wall, where the robot, stopped ~0.5 m short of the door, cannot see her)
+# and comes back east behind the wall into the doorway as there, ~1.3 m from the stopped robot, but
+# walking on with her side and then her back to it: she never faces it, so only her body can tell
+# she is back. She walks on round the robot on the same arc as in long_disappearance (the robot
+# turns first, then drives through the middle of the doorway) and away east along the corridor.
 name: back_turned_return
 suite: extra
 description: >-
   The target walks across the hall and along its wall, turns through the door and back behind the
-  wall, stays out of view ~5 s, then comes back across the doorway with her side and back to the
-  robot and walks away along the corridor without ever facing it again.
+  wall, stays out of view ~5 s, then comes back into the doorway with her side and back to the
+  robot and walks on round it and away along the corridor without ever facing it.
 map_name: hall
 duration_s: 30.0
 robot_start: [1.5, -2.6, 90.0]
@@ -35,9 +35,12 @@ people:
         - {kind: walk, to: [4.9, 4.45], speed: 0.85}
         - {kind: walk, to: [2.9, 4.45], speed: 0.85}
         - {kind: wait_until, time_s: 19.0}
-        - {kind: walk, to: [4.0, 4.75], speed: 0.85}
-        - {kind: walk, to: [5.3, 4.9], speed: 0.85}
-        - {kind: walk, to: [6.2, 5.5], speed: 0.85}
-        - {kind: walk, to: [7.6, 5.5], speed: 0.85}
-        - {kind: turn, yaw_deg: 20.0}
+        - {kind: walk, to: [4.1, 4.7], speed: 0.85}
+        - {kind: walk, to: [4.6, 4.85], speed: 0.6}
+        - {kind: pause, seconds: 0.5}
+        - {kind: walk, to: [5.15, 4.62], speed: 0.5}
+        - {kind: walk, to: [5.45, 4.3], speed: 0.5}
+        - {kind: walk, to: [6.1, 4.9], speed: 0.85}
+        - {kind: walk, to: [6.6, 5.3], speed: 0.85}
+        - {kind: walk, to: [8.2, 5.3], speed: 0.85}
         - {kind: pause, seconds: 2.0}

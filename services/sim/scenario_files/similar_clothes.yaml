@@ -35,11 +35,14 @@ people:
         - {kind: walk, to: [4.9, 4.45], speed: 0.85}
         - {kind: walk, to: [2.9, 4.45], speed: 0.85}
         - {kind: wait_until, time_s: 21.0}
-        - {kind: walk, to: [4.0, 4.75], speed: 0.85}
-        - {kind: walk, to: [5.3, 4.9], speed: 0.85}
-        - {kind: walk, to: [6.2, 5.5], speed: 0.85}
-        - {kind: walk, to: [7.6, 5.5], speed: 0.85}
-        - {kind: turn, yaw_deg: 20.0}
+        - {kind: walk, to: [4.1, 4.7], speed: 0.85}
+        - {kind: walk, to: [4.6, 4.85], speed: 0.6}
+        - {kind: pause, seconds: 0.5}
+        - {kind: walk, to: [5.15, 4.62], speed: 0.5}
+        - {kind: walk, to: [5.45, 4.3], speed: 0.5}
+        - {kind: walk, to: [6.1, 4.9], speed: 0.85}
+        - {kind: walk, to: [6.6, 5.3], speed: 0.85}
+        - {kind: walk, to: [7.2, 5.3], speed: 0.85}
         - {kind: pause, seconds: 2.0}
   - person_id: lookalike
     looks:
@@ -56,6 +59,6 @@ people:
         - {kind: walk, to: [4.0, 4.8], speed: 1.0}
         - {kind: walk, to: [5.4, 4.95], speed: 0.9}
         - {kind: walk, to: [6.4, 5.8], speed: 0.9}
-        - {kind: walk, to: [8.5, 5.9], speed: 0.9}
-        - {kind: turn, yaw_deg: 30.0}
+        - {kind: walk, to: [8.4, 5.8], speed: 0.9}
+        - {kind: turn, yaw_deg: 20.0}
         - {kind: pause, seconds: 30.0}

@@ -1,0 +1,104 @@
+"""Body re-identification in the closed loop: scenarios x seeds over the full process graph.
+
+    python -m lab.reid.closed_loop [--scenario back_turned_return ...] [--seed 1 --seed 2 --seed 3]
+                                   [--keep DIR] [--set reid.body-enabled=false]
+
+Each run is the closed-loop tests' graph (``tests/closed_loop/graph.py``: router, tracker, re-id,
+motion, pose, monitor as processes; the simulator in lockstep) on one scenario and seed. Per run
+it prints one markdown row: per disappearance, the sim seconds from her being back in view
+(and, if it happens, from her face being visible) to the robot following her again, and which
+cue re-identified her (re-id's ``Reacquired``: face or body, with the body score and margin);
+the seconds of following a person who is not the target; the distance-error median and p95.
+"""
+
+from __future__ import annotations
+
+import argparse
+import logging
+import pickle
+import tempfile
+from pathlib import Path
+
+from lab.report.metrics import MetricSettings, Received, compute_metrics
+from services.sim.scenarios import get_scenario
+from shared.settings import free_tcp_port
+from tests.closed_loop.analysis import following_non_target, judge_absences, on_target
+from tests.closed_loop.graph import Streams, running_graph
+
+log = logging.getLogger("lab.reid.closed_loop")
+HEADER = ("| scenario | seed | disappearances | following again after back in view, s | ... after the face, s | "
+          "re-identified by | following a non-target, s | distance error median / p95, m |\n"
+          "|---|---|---|---|---|---|---|---|")
+
+
+def _fmt(value: float | None) -> str:
+    return "n/a" if value is None else f"{value:.2f}"
+
+
+def run(scenario: str, seed: int, workdir: Path, sets: tuple[str, ...] = ()) -> Streams:
+    with running_graph(free_tcp_port(), workdir, sets) as (graph, watch):
+        with graph.sim(scenario, "--lockstep", "--lockstep-timeout-s", "0.5", "--seed", str(seed)) as sim:
+            sim.process.wait(60.0 + 4.0 * get_scenario(scenario).duration_s)
+        return watch.snapshot()
+
+
+def cues(streams: Streams) -> list[str]:
+    """Each ``Reacquired`` on the target: its cue (and the body's score and margin), in order."""
+    truth_at = {g.stamp_ns: g for _, g in streams.truth}
+    found = []
+    for _, r in streams.reacquired:
+        where = "target" if on_target(r.box.center, truth_at.get(r.stamp_ns)) else "NOT the target"
+        body = "" if r.cue == "face" else f" {r.body_score:.2f}, margin {r.body_margin:+.2f}"
+        found.append(f"{r.cue}{body} @{r.stamp_ns / 1e9:.1f} s on {where}")
+    return found
+
+
+def row(scenario: str, seed: int, streams: Streams) -> str:
+    def received(items: list) -> list:
+        return [Received(round(t * 1e9), m) for t, m in items]
+
+    receipts = [(g.stamp_ns, round(t * 1e9)) for t, g in streams.truth]
+    metrics = compute_metrics(received(streams.truth), received(streams.tracks), received(streams.commands),
+                              receipts, MetricSettings())
+    verdicts = judge_absences(streams)
+    after_view, after_face = [], []
+    for v in verdicts:
+        follow = v.follow_after_return_s   # from the face when it was seen, else from the return
+        if v.absence.face_back_s is not None and v.absence.returned_s is not None and follow is not None:
+            after_face.append(_fmt(follow))
+            after_view.append(_fmt(follow + v.absence.face_back_s - v.absence.returned_s))
+        else:
+            after_face.append("no face")
+            after_view.append(_fmt(follow) if v.absence.returned_s is not None else "not back")
+    return (f"| {scenario} | {seed} | {len(verdicts)} | {' / '.join(after_view) or '-'} | "
+            f"{' / '.join(after_face) or '-'} | {'; '.join(cues(streams)) or '-'} | "
+            f"{following_non_target(streams).seconds:.2f} | "
+            f"{_fmt(metrics.distance_error_median_m)} / {_fmt(metrics.distance_error_p95_m)} |")
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m lab.reid.closed_loop", description=__doc__.splitlines()[0])
+    parser.add_argument("--scenario", action="append", dest="scenarios", help="scenario (repeatable)")
+    parser.add_argument("--seed", action="append", type=int, dest="seeds", help="seed (repeatable; default 1 2 3)")
+    parser.add_argument("--set", action="append", default=[], dest="sets", metavar="SERVICE.FLAG=VALUE",
+                        help="launcher override, e.g. reid.body-enabled=false")
+    parser.add_argument("--keep", type=Path, help="keep each run's streams in KEEP/<scenario>-<seed>.pkl")
+    args = parser.parse_args(argv)
+    logging.basicConfig(level=logging.INFO, format="%(asctime)s %(levelname)s %(message)s")
+    rows = []
+    for scenario in args.scenarios or ["back_turned_return", "similar_clothes", "group_stop"]:
+        for seed in args.seeds or [1, 2, 3]:
+            with tempfile.TemporaryDirectory(prefix="reid_closed_loop_") as workdir:
+                streams = run(scenario, seed, Path(workdir), tuple(args.sets))
+            if args.keep is not None:
+                args.keep.mkdir(parents=True, exist_ok=True)
+                (args.keep / f"{scenario}-{seed}.pkl").write_bytes(pickle.dumps(streams))
+            rows.append(row(scenario, seed, streams))
+            log.info("%s", rows[-1])
+    print(HEADER)
+    print("\n".join(rows))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
