@@ -14,6 +14,7 @@ the seconds of following a person who is not the target; the distance-error medi
 from __future__ import annotations
 
 import argparse
+import importlib
 import logging
 import pickle
 import tempfile
@@ -22,8 +23,10 @@ from pathlib import Path
 from lab.report.metrics import MetricSettings, Received, compute_metrics
 from services.sim.scenarios import get_scenario
 from shared.settings import free_tcp_port
-from tests.closed_loop.analysis import following_non_target, judge_absences, on_target
 from tests.closed_loop.graph import Streams, running_graph
+
+analysis = importlib.import_module("tests.closed_loop.analysis")
+"""The closed-loop tests' judge (imported by name: the type check covers lab/, not the tests' modules)."""
 
 log = logging.getLogger("lab.reid.closed_loop")
 HEADER = ("| scenario | seed | disappearances | following again after back in view, s | ... after the face, s | "
@@ -47,7 +50,7 @@ def cues(streams: Streams) -> list[str]:
     truth_at = {g.stamp_ns: g for _, g in streams.truth}
     found = []
     for _, r in streams.reacquired:
-        where = "target" if on_target(r.box.center, truth_at.get(r.stamp_ns)) else "NOT the target"
+        where = "target" if analysis.on_target(r.box.center, truth_at.get(r.stamp_ns)) else "NOT the target"
         body = "" if r.cue == "face" else f" {r.body_score:.2f}, margin {r.body_margin:+.2f}"
         found.append(f"{r.cue}{body} @{r.stamp_ns / 1e9:.1f} s on {where}")
     return found
@@ -60,7 +63,7 @@ def row(scenario: str, seed: int, streams: Streams) -> str:
     receipts = [(g.stamp_ns, round(t * 1e9)) for t, g in streams.truth]
     metrics = compute_metrics(received(streams.truth), received(streams.tracks), received(streams.commands),
                               receipts, MetricSettings())
-    verdicts = judge_absences(streams)
+    verdicts = analysis.judge_absences(streams)
     after_view, after_face = [], []
     for v in verdicts:
         follow = v.follow_after_return_s   # from the face when it was seen, else from the return
@@ -72,7 +75,7 @@ def row(scenario: str, seed: int, streams: Streams) -> str:
             after_view.append(_fmt(follow) if v.absence.returned_s is not None else "not back")
     return (f"| {scenario} | {seed} | {len(verdicts)} | {' / '.join(after_view) or '-'} | "
             f"{' / '.join(after_face) or '-'} | {'; '.join(cues(streams)) or '-'} | "
-            f"{following_non_target(streams).seconds:.2f} | "
+            f"{analysis.following_non_target(streams).seconds:.2f} | "
             f"{_fmt(metrics.distance_error_median_m)} / {_fmt(metrics.distance_error_p95_m)} |")
 
 

@@ -22,7 +22,7 @@ from services.reid.service import ReidService
 from services.reid.settings import ReidSettings
 from shared.membus import MemoryBus
 from shared.runtime import ServiceRuntime
-from shared.schemas import Box, Reacquired, RGBDFrame, TargetInit, TargetTrack
+from shared.schemas import Box, PersonLost, Reacquired, RGBDFrame, TargetInit, TargetTrack
 from shared.settings import BusSettings
 from tests.services.reid.people_studio import PeopleStudio, Placed, depth_m, looks
 
@@ -83,7 +83,7 @@ class Rig:
         self.reacquired = self.bus.queue(keys.reacquired)
         self.inits = self.bus.queue(keys.target_init)
 
-    def step(self, people: list[Placed], pl: int | None, box: Box | None = None) -> RGBDFrame:
+    def step(self, people: list[Placed], pl: PersonLost | None, box: Box | None = None) -> RGBDFrame:
         self.seq += 1
         frame = self.studio.frame(people, seq=self.seq, gait=1.0 + self.seq)
         if pl is not None:
