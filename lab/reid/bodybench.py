@@ -102,7 +102,9 @@ def main(argv: list[str] | None = None) -> int:
     gallery = enrolled(models, frames, base)
     searching = base.model_copy(update={"consecutive_matches": 1_000_000, "body": base.body.model_copy(
         update={"match": base.body.match.model_copy(update={"consecutive": 1_000_000})})})
-    for label, pl, settings in (("idle (PL=0, body refresh 1 Hz)", 0, base), ("searching (PL=2)", 2, searching)):
+    runs: tuple[tuple[str, PersonLost, ReidSettings], ...] = (
+        ("idle (PL=0, body refresh 1 Hz)", 0, base), ("searching (PL=2)", 2, searching))
+    for label, pl, settings in runs:
         figures = service_cpu(models, gallery, frames[60:], pl, args.duration, args.fps, settings)
         print(f"service {label} at {args.fps:g} fps for {args.duration:g} s: "  # noqa: T201 - the bench's output
               f"CPU {100 * figures['cpu']:.1f} % of one core, {figures['searches_per_s']:.1f} body searches/s, "

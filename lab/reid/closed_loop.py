@@ -1,7 +1,7 @@
 """Body re-identification in the closed loop: scenarios x seeds over the full process graph.
 
     python -m lab.reid.closed_loop [--scenario back_turned_return ...] [--seed 1 --seed 2 --seed 3]
-                                   [--keep DIR] [--set reid.body-enabled=false]
+                                   [--keep DIR] [--set reid.body-enabled=false] [--kill-tracker-at S]
 
 Each run is the closed-loop tests' graph (``tests/closed_loop/graph.py``: router, tracker, re-id,
 motion, pose, monitor as processes; the simulator in lockstep) on one scenario and seed. Per run
@@ -9,6 +9,10 @@ it prints one markdown row: per disappearance, the sim seconds from her being ba
 (and, if it happens, from her face being visible) to the robot following her again, and which
 cue re-identified her (re-id's ``Reacquired``: face or body, with the body score and margin);
 the seconds of following a person who is not the target; the distance-error median and p95.
+
+``--kill-tracker-at S`` SIGKILLs the tracker once the simulation reaches S sim seconds (the
+launcher restarts it; the world waits, lockstep) and adds: seconds from the kill to the new
+tracker running, and from its running to the robot following the target again (wall clock).
 """
 
 from __future__ import annotations
@@ -18,7 +22,9 @@ import importlib
 import logging
 import pickle
 import tempfile
+import time
 from pathlib import Path
+from typing import Any
 
 from lab.report.metrics import MetricSettings, Received, compute_metrics
 from services.sim.scenarios import get_scenario
@@ -38,11 +44,42 @@ def _fmt(value: float | None) -> str:
     return "n/a" if value is None else f"{value:.2f}"
 
 
-def run(scenario: str, seed: int, workdir: Path, sets: tuple[str, ...] = ()) -> Streams:
+def run(scenario: str, seed: int, workdir: Path, sets: tuple[str, ...] = (),
+        kill_at_s: float | None = None) -> tuple[Streams, str]:
+    """The run's streams, and what the tracker's kill and restart did (empty without one)."""
+    restart = ""
     with running_graph(free_tcp_port(), workdir, sets) as (graph, watch):
         with graph.sim(scenario, "--lockstep", "--lockstep-timeout-s", "0.5", "--seed", str(seed)) as sim:
+            if kill_at_s is not None:
+                restart = kill_tracker(graph, watch, kill_at_s)
             sim.process.wait(60.0 + 4.0 * get_scenario(scenario).duration_s)
-        return watch.snapshot()
+        return watch.snapshot(), restart
+
+
+def kill_tracker(graph: Any, watch: Any, at_s: float) -> str:
+    """SIGKILL the tracker at sim time ``at_s``; when it ran again and when the robot followed again."""
+    deadline = time.monotonic() + 300.0
+    while time.monotonic() < deadline:
+        truth = watch.snapshot().truth
+        if truth and truth[-1][1].stamp_ns / 1e9 >= at_s:
+            break
+        time.sleep(0.05)
+    killed = time.monotonic()
+    graph.kill("tracker")
+    running = graph.wait_running("tracker", after=killed, timeout=90.0)
+    deadline = time.monotonic() + 60.0
+    while time.monotonic() < deadline:
+        streams = watch.snapshot()
+        truth_at = {g.stamp_ns: g for _, g in streams.truth}
+        tracks = {t.stamp_ns: t for _, t in streams.tracks}
+        again = next((w for w, c in streams.commands if w >= running and analysis.follows(c)
+                      and c.stamp_ns in tracks and c.stamp_ns in truth_at
+                      and analysis.track_on_target(tracks[c.stamp_ns], truth_at[c.stamp_ns])), None)
+        if again is not None:
+            return (f"killed at sim {at_s:.1f} s; running again after {running - killed:.2f} s; "
+                    f"following her again {again - running:.2f} s after that")
+        time.sleep(0.1)
+    return f"killed at sim {at_s:.1f} s; running again after {running - killed:.2f} s; NOT following again in 60 s"
 
 
 def cues(streams: Streams) -> list[str]:
@@ -86,17 +123,18 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--set", action="append", default=[], dest="sets", metavar="SERVICE.FLAG=VALUE",
                         help="launcher override, e.g. reid.body-enabled=false")
     parser.add_argument("--keep", type=Path, help="keep each run's streams in KEEP/<scenario>-<seed>.pkl")
+    parser.add_argument("--kill-tracker-at", type=float, metavar="S", help="SIGKILL the tracker at sim time S")
     args = parser.parse_args(argv)
     logging.basicConfig(level=logging.INFO, format="%(asctime)s %(levelname)s %(message)s")
     rows = []
     for scenario in args.scenarios or ["back_turned_return", "similar_clothes", "group_stop"]:
         for seed in args.seeds or [1, 2, 3]:
             with tempfile.TemporaryDirectory(prefix="reid_closed_loop_") as workdir:
-                streams = run(scenario, seed, Path(workdir), tuple(args.sets))
+                streams, restart = run(scenario, seed, Path(workdir), tuple(args.sets), args.kill_tracker_at)
             if args.keep is not None:
                 args.keep.mkdir(parents=True, exist_ok=True)
                 (args.keep / f"{scenario}-{seed}.pkl").write_bytes(pickle.dumps(streams))
-            rows.append(row(scenario, seed, streams))
+            rows.append(row(scenario, seed, streams) + (f" {restart} |" if restart else ""))
             log.info("%s", rows[-1])
     print(HEADER)
     print("\n".join(rows))

@@ -65,7 +65,7 @@ def recording_frames(path: Path) -> Iterator[tuple[RGBDFrame, GroundTruth]]:
     frames: dict[int, RGBDFrame] = {}
     truths: dict[int, GroundTruth] = {}
     for recorded in RecordingReader(path):
-        if not (recorded.topic.endswith("camera/frame") or recorded.topic.endswith("camera/groundtruth")):
+        if not (recorded.key.endswith("camera/frame") or recorded.key.endswith("camera/groundtruth")):
             continue
         message = recorded.decode()
         bucket: dict = frames if isinstance(message, RGBDFrame) else truths

@@ -1,4 +1,4 @@
-"""``reid``: the face re-identification service (and gallery export/import).
+"""``reid``: the face and body re-identification service (and gallery export/import).
 
     reid [bus flags] [--gallery FILE] [--no-enrol-on-start] [--match-threshold 0.45] ...
     reid export-gallery OUT.npz      # copy the stored gallery to OUT.npz and exit
@@ -91,7 +91,7 @@ def _run(rt: ServiceRuntime, settings: ReidSettings) -> int:
 
 
 NODE = Node(
-    name="reid", summary="Face re-identification: enrol the person at start, find her again at PL 2.",
+    name="reid", summary="Face and body re-identification: enrol the person at start, find her again at PL 2.",
     settings=ReidSettings, run=_run,
     inputs=(Input("frames", "latest"), Input("tracks")),
     outputs=("target_init", "reacquired", "gallery"), serves=("enrol",),
