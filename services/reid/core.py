@@ -34,56 +34,22 @@ import logging
 import threading
 import time
 import uuid
-from dataclasses import dataclass, field, replace
-from enum import Enum
+from dataclasses import replace
 
 import numpy as np
 
 from services.reid.backends import FacePipeline
-from services.reid.bodymatch import BodyDecision, BodyGallery
+from services.reid.bodymatch import BodyGallery
 from services.reid.bodyreid import BodyReid
 from services.reid.bodyseg import BoxTuple, UpperBody, depth_in_metres, segment_upper_body
 from services.reid.enrol import Enrolment, EnrolStatus
 from services.reid.faces import Face
 from services.reid.gallery import Gallery
 from services.reid.settings import ReidSettings
+from services.reid.steps import Mode, Sighting, StepResult
 from shared.schemas import RGBDFrame, TargetTrack
 
 LOG = logging.getLogger(__name__)
-
-
-class Mode(Enum):
-    IDLE = "idle"
-    ENROLLING = "enrolling"
-    SEARCHING = "searching"
-    VERIFYING = "verifying"
-
-
-@dataclass(frozen=True)
-class Sighting:
-    """The target found in a frame: where to (re)start tracking."""
-
-    frame_seq: int
-    stamp_ns: int
-    body: UpperBody
-    face_box: BoxTuple
-    similarity: float
-    body_match: BodyDecision | None = None
-    """Set when the body, not the face, found her (``face_box`` is then the head's box)."""
-
-
-@dataclass
-class StepResult:
-    """What one frame produced (all None when nothing happened)."""
-
-    mode: Mode
-    gallery: Gallery | None = None
-    initial_target: Sighting | None = None
-    reacquired: Sighting | None = None
-    correction: Sighting | None = None
-    enrol_failed: str | None = None
-    faces: list[Face] = field(default_factory=list)
-    body_decision: BodyDecision | None = None
 
 
 class ReidCore:
@@ -190,6 +156,7 @@ class ReidCore:
         if pending is not None:
             (box,) = pending
             self.enrolment = Enrolment(self.settings, now_s, box)
+            self.body = BodyReid(self.settings.body, self.settings.mount)   # a new person: a new body too
             self._next_detection_s = -np.inf
             self._streak = 0
             LOG.info("enrolment started%s", f" in box {box}" if box else "")
