@@ -195,3 +195,20 @@ def test_her_look_is_refreshed_only_while_the_tracker_is_sure(tmp_path: Path, st
         stored_now = load_gallery(tmp_path / "gallery.npz", "fake")
         assert stored_now.body_looks is not None and len(stored_now.body_looks) == before + 1
         assert math.isclose(stored_now.body_risk, r.core.body.gallery.risk, rel_tol=0.3)
+
+
+def test_a_restarted_tracker_gets_her_back_by_her_body(tmp_path: Path, stored: Gallery,
+                                                       studio: PeopleStudio) -> None:
+    """The tracker was SIGKILLed while she walked away (no face): its new process gets a target."""
+    with rig(tmp_path, stored, studio) as r:
+        for _ in range(3):
+            r.step([BACK_TURNED], pl=0)
+        r.service._on_alive("tracker", False)   # the launcher's restart, as re-id sees it
+        r.service._on_alive("tracker", True)
+        inits: list[TargetInit] = []
+        for _ in range(8):
+            r.step([BACK_TURNED], pl=None)
+            inits += r.inits.drain()
+            if inits:
+                break
+        assert len(inits) == 1 and 300 < inits[0].box.center[0] < 420 and r.reacquired.drain() == []
