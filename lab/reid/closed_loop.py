@@ -21,6 +21,7 @@ import argparse
 import importlib
 import logging
 import pickle
+import subprocess
 import tempfile
 import time
 from pathlib import Path
@@ -36,8 +37,8 @@ analysis = importlib.import_module("tests.closed_loop.analysis")
 
 log = logging.getLogger("lab.reid.closed_loop")
 HEADER = ("| scenario | seed | disappearances | following again after back in view, s | ... after the face, s | "
-          "re-identified by | following a non-target, s | distance error median / p95, m |\n"
-          "|---|---|---|---|---|---|---|---|")
+          "re-identified by | following a non-target, s | distance error median / p95, m | occlusions |\n"
+          "|---|---|---|---|---|---|---|---|---|")
 
 
 def _fmt(value: float | None) -> str:
@@ -52,8 +53,13 @@ def run(scenario: str, seed: int, workdir: Path, sets: tuple[str, ...] = (),
         with graph.sim(scenario, "--lockstep", "--lockstep-timeout-s", "0.5", "--seed", str(seed)) as sim:
             if kill_at_s is not None:
                 restart = kill_tracker(graph, watch, kill_at_s)
-            sim.process.wait(60.0 + 4.0 * get_scenario(scenario).duration_s)
-        return watch.snapshot(), restart
+            budget = 120.0 + 10.0 * get_scenario(scenario).duration_s
+            try:
+                sim.process.wait(budget)
+            except subprocess.TimeoutExpired:
+                restart += f" SIMULATOR DID NOT FINISH in {budget:.0f} s (the row covers what ran)"
+                log.error("%s seed %d: the simulator did not finish in %.0f s", scenario, seed, budget)
+        return watch.snapshot(), restart.strip()
 
 
 def kill_tracker(graph: Any, watch: Any, at_s: float) -> str:
@@ -93,6 +99,31 @@ def cues(streams: Streams) -> list[str]:
     return found
 
 
+def after_occlusions(streams: Streams, hidden_below: float = 0.3, back_from: float = 0.5) -> list[str]:
+    """Occlusions the judge does not count as disappearances (she stays >= 10 % visible, e.g. behind
+    a passer-by): per spell under ``hidden_below`` of 0.3 s or more, the sim seconds from her being
+    ``back_from`` visible again to the robot following her again."""
+    tracks = {t.stamp_ns: t for _, t in streams.tracks}
+    truths = [g for _, g in streams.truth]
+    found, hidden_since, back_at = [], None, None
+    for g in truths:
+        t = g.stamp_ns / 1e9
+        if hidden_since is None and g.target_box is not None and g.visible_fraction < hidden_below:
+            hidden_since = t
+        elif hidden_since is not None and back_at is None and g.visible_fraction >= back_from:
+            back_at = t if t - hidden_since >= 0.3 else None
+            hidden_since = None if back_at is None else hidden_since
+            if back_at is not None:
+                truth_at = {x.stamp_ns: x for x in truths}
+                again = next((c.stamp_ns / 1e9 for _, c in streams.commands if c.stamp_ns / 1e9 >= back_at
+                              and analysis.follows(c) and c.stamp_ns in tracks and c.stamp_ns in truth_at
+                              and analysis.track_on_target(tracks[c.stamp_ns], truth_at[c.stamp_ns])), None)
+                found.append(f"hidden {hidden_since:.1f}-{back_at:.1f} s: following again "
+                             f"{'never' if again is None else f'{again - back_at:.2f} s'} after")
+                hidden_since, back_at = None, None
+    return found
+
+
 def row(scenario: str, seed: int, streams: Streams) -> str:
     def received(items: list) -> list:
         return [Received(round(t * 1e9), m) for t, m in items]
@@ -113,7 +144,8 @@ def row(scenario: str, seed: int, streams: Streams) -> str:
     return (f"| {scenario} | {seed} | {len(verdicts)} | {' / '.join(after_view) or '-'} | "
             f"{' / '.join(after_face) or '-'} | {'; '.join(cues(streams)) or '-'} | "
             f"{analysis.following_non_target(streams).seconds:.2f} | "
-            f"{_fmt(metrics.distance_error_median_m)} / {_fmt(metrics.distance_error_p95_m)} |")
+            f"{_fmt(metrics.distance_error_median_m)} / {_fmt(metrics.distance_error_p95_m)} | "
+            f"{'; '.join(after_occlusions(streams)) or '-'} |")
 
 
 def main(argv: list[str] | None = None) -> int:
