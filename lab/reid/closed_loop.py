@@ -41,6 +41,10 @@ HEADER = ("| scenario | seed | disappearances | following again after back in vi
           "|---|---|---|---|---|---|---|---|---|")
 
 
+LOGS: list[str] = []
+"""The services' and the simulator's output of each run, in order (kept with ``--keep``)."""
+
+
 def _fmt(value: float | None) -> str:
     return "n/a" if value is None else f"{value:.2f}"
 
@@ -59,6 +63,7 @@ def run(scenario: str, seed: int, workdir: Path, sets: tuple[str, ...] = (),
             except subprocess.TimeoutExpired:
                 restart += f" SIMULATOR DID NOT FINISH in {budget:.0f} s (the row covers what ran)"
                 log.error("%s seed %d: the simulator did not finish in %.0f s", scenario, seed, budget)
+        LOGS.append(graph.output() + "\n--- sim ---\n" + sim.output())
         return watch.snapshot(), restart.strip()
 
 
@@ -166,6 +171,7 @@ def main(argv: list[str] | None = None) -> int:
             if args.keep is not None:
                 args.keep.mkdir(parents=True, exist_ok=True)
                 (args.keep / f"{scenario}-{seed}.pkl").write_bytes(pickle.dumps(streams))
+                (args.keep / f"{scenario}-{seed}.log").write_text(LOGS[-1] if LOGS else "")
             rows.append(row(scenario, seed, streams) + (f" {restart} |" if restart else ""))
             log.info("%s", rows[-1])
     print(HEADER)
