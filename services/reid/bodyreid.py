@@ -13,6 +13,7 @@
 from __future__ import annotations
 
 import math
+from collections import deque
 
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
@@ -23,6 +24,9 @@ from services.reid.faces import Face
 from services.reid.people import BoxTuple, PeopleSettings, PersonSegment, find_people
 from shared.geometry import CameraMount
 from shared.schemas import RGBDFrame, TargetTrack
+
+FRAME_HISTORY = 15
+"""Frames kept for the refresh (0.5 s at 30 fps: the tracker answers within a few frames)."""
 
 
 class BodyReidSettings(BaseModel):
@@ -67,6 +71,14 @@ class BodyReid:
         self.matcher = BodyMatcher(settings.match)
         self._next_refresh_s = -math.inf
         self.last_decision: BodyDecision | None = None
+        self._recent: deque[RGBDFrame] = deque(maxlen=FRAME_HISTORY)
+
+    def remember(self, frame: RGBDFrame) -> None:
+        """Keep the newest frames: a refresh measures the frame the tracker's track is about."""
+        self._recent.append(frame)
+
+    def frame_of(self, seq: int) -> RGBDFrame | None:
+        return next((f for f in reversed(self._recent) if f.seq == seq), None)
 
     def segments(self, frame: RGBDFrame, depth_m: np.ndarray | None) -> list[PersonSegment]:
         if depth_m is None:

@@ -276,9 +276,17 @@ class ReidCore:
 
     def _refresh_body(self, frame: RGBDFrame, now_s: float) -> StepResult:
         """Idle: measure the tracked person's look now and then while the tracker is sure."""
-        if self.gallery is None or not self.body.refresh_due(self._last_track, now_s):
+        if self.gallery is None or not self.settings.body.enabled:
+            return StepResult(Mode.IDLE)
+        self.body.remember(frame)
+        if not self.body.refresh_due(self._last_track, now_s):
             return StepResult(Mode.IDLE)
         assert self._last_track is not None
+        # the track describes a frame the tracker had: usually one or two before the newest
+        tracked = self.body.frame_of(self._last_track.frame_seq)
+        if tracked is None:
+            return StepResult(Mode.IDLE)
+        frame = tracked
         depth_m = depth_in_metres(frame.depth, frame.intrinsics.depth_scale)
         changed = self.body.refresh(frame, depth_m, self._last_track, now_s)
         if changed and now_s - self._body_saved_s >= self.settings.body_save_s:

@@ -4,7 +4,6 @@ decision travels in ``Reacquired`` and Health."""
 
 from __future__ import annotations
 
-import math
 from collections.abc import Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass
@@ -83,11 +82,13 @@ class Rig:
         self.reacquired = self.bus.queue(keys.reacquired)
         self.inits = self.bus.queue(keys.target_init)
 
-    def step(self, people: list[Placed], pl: PersonLost | None, box: Box | None = None) -> RGBDFrame:
+    def step(self, people: list[Placed], pl: PersonLost | None, box: Box | None = None, lag: int = 0) -> RGBDFrame:
+        """A frame, and the tracker's answer (``pl``) about the frame ``lag`` frames before it."""
         self.seq += 1
         frame = self.studio.frame(people, seq=self.seq, gait=1.0 + self.seq)
         if pl is not None:
-            self.tracks.put(TargetTrack(stamp_ns=frame.stamp_ns, seq=self.seq, frame_seq=self.seq, track_id=1,
+            tracked = self.seq - lag
+            self.tracks.put(TargetTrack(stamp_ns=tracked * 33_333_333, seq=self.seq, frame_seq=tracked, track_id=1,
                                         box=box or Box(x=300, y=150, w=40, h=80), center=(320.0, 190.0),
                                         depth_m=-1.0 if box is None else 3.2, psr=5.0, psr_aver=6.0, pl=pl,
                                         learned=pl == 0, latency_ms=5.0))
@@ -188,13 +189,14 @@ def test_her_look_is_refreshed_only_while_the_tracker_is_sure(tmp_path: Path, st
         for _ in range(8):
             r.step([BACK_TURNED], pl=1, box=box)        # not sure: nothing learned
         assert len(r.core.body.gallery) == before
-        for _ in range(14):                              # PL 0 and learning: one look a second
-            r.step([BACK_TURNED, (looks("group_stop", "bystander_b"), 2.6, -1.1, 180.0)], pl=0, box=box)
+        for _ in range(14):   # PL 0 and learning: one look a second, of the frame the track is about
+            r.step([BACK_TURNED, (looks("group_stop", "bystander_b"), 2.6, -1.1, 180.0)], pl=0, box=box, lag=2)
         assert len(r.core.body.gallery) == before + 3   # at 0, 1 and 2 s
         assert 0.05 < r.core.body.gallery.risk < 0.6     # the bystander beside her, in other clothes
         stored_now = load_gallery(tmp_path / "gallery.npz", "fake")
         assert stored_now.body_looks is not None and len(stored_now.body_looks) == before + 1
-        assert math.isclose(stored_now.body_risk, r.core.body.gallery.risk, rel_tol=0.3)
+        # stored with the first new look (then at most every body_save_s): its risk is no newer
+        assert 0.0 <= stored_now.body_risk <= r.core.body.gallery.risk
 
 
 def test_a_restarted_tracker_gets_her_back_by_her_body(tmp_path: Path, stored: Gallery,
