@@ -17,6 +17,7 @@ from typing import Generic, TypeVar
 
 from shared.schemas import (
     Ack,
+    BaseContact,
     EnrolRequest,
     FaceGallery,
     GroundTruth,
@@ -124,6 +125,11 @@ class Keys:
     @property
     def odometry(self) -> Topic[RobotPose]:
         return self._topic("base", "odom", RobotPose)
+
+    @property
+    def contact(self) -> Topic[BaseContact]:
+        """The simulated base's bumper: collisions, contact time, clearances (evaluation only)."""
+        return self._topic("base", "contact", BaseContact)
 
     @property
     def slam_pose(self) -> Topic[RobotPose]:

@@ -258,6 +258,40 @@ class PersonState(Frozen):
     is_target: bool
 
 
+PERSON_CELL_CHARS = "0123456789abcdefghijklmnopqrstuvwxyz"
+"""Cell characters of :class:`VisibleIds`: person ``k`` of ``GroundTruth.people`` is ``PERSON_CELL_CHARS[k]``."""
+NO_PERSON_CELL = "."
+
+
+class VisibleIds(Frozen):
+    """Who is visible where: the renderer's per-pixel person ids, sampled every ``step_px`` pixels.
+
+    ``cells`` holds ``rows * columns`` characters, row-major, one per cell (the pixel at the cell's
+    centre): ``.`` where no person is visible (scenery), else the person's index in
+    ``GroundTruth.people`` as a :data:`PERSON_CELL_CHARS` character. A string, so the recording's
+    JSON carries it as it is.
+    """
+
+    step_px: int = Field(gt=0)
+    columns: int = Field(gt=0)
+    rows: int = Field(gt=0)
+    cells: str
+
+    @model_validator(mode="after")
+    def _size_matches(self) -> VisibleIds:
+        if len(self.cells) != self.rows * self.columns:
+            raise ValueError(f"cells has {len(self.cells)} characters, expected {self.rows} x {self.columns}")
+        return self
+
+    def person_at(self, u: float, v: float) -> int | None:
+        """Index of the person visible at image point (u, v) (None: scenery or outside the image)."""
+        col, row = int(u // self.step_px), int(v // self.step_px)
+        if not (0 <= col < self.columns and 0 <= row < self.rows):
+            return None
+        char = self.cells[row * self.columns + col]
+        return None if char == NO_PERSON_CELL else PERSON_CELL_CHARS.find(char)
+
+
 class GroundTruth(Message):
     """What really happened in frame ``frame_seq`` (from a dataset or the simulator)."""
 
@@ -269,11 +303,27 @@ class GroundTruth(Message):
     target_distance_m: float | None = None
     people: tuple[PersonState, ...] = ()
     robot: RobotPose | None = None
+    visible_ids: VisibleIds | None = Field(default=None, description="who is visible where (simulator only)")
+
+
+class BaseContact(Message):
+    """The simulated base's bumper, per frame: how often and how long it touched anything so far,
+    what it touches now and its clearances (edge to edge, ``None`` when nothing is of that kind)."""
+
+    type: Literal["base_contact"] = "base_contact"
+    frame_id: str = "map"
+    bumps: int = Field(ge=0, description="steps refused by the bumper since the start (a collision each)")
+    contact_s: float = Field(ge=0, description="sim seconds in contact with anything since the start")
+    touching: tuple[str, ...] = Field(default=(), description="what the base touches now: wall, box, pillar, "
+                                                               "person:<id>")
+    clearance_m: float | None = Field(
+        default=None, description="robot edge to the nearest obstacle or non-target person, m")
+    target_clearance_m: float | None = Field(default=None, description="robot edge to the target's body, m")
 
 
 AnyMessage = Annotated[
     RGBDFrame | TargetInit | TargetTrack | FaceGallery | Reacquired | EnrolRequest | Ack | RobotPose | TargetPose
-    | VelocityCommand | Health | GroundTruth,
+    | VelocityCommand | Health | GroundTruth | BaseContact,
     Field(discriminator="type"),
 ]
 

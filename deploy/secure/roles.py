@@ -50,7 +50,7 @@ ROLES: tuple[Role, ...] = (
     Role("router", "the Zenoh router: holds the server certificate and the password dictionary; "
                    "no client credential", client=False),
     Role("camera", "an RGB-D camera or a dataset", puts=("frames", "ground_truth")),
-    Role("sim", "the simulator: camera, base and ground truth", puts=SENSORS,
+    Role("sim", "the simulator: camera, base and ground truth", puts=(*SENSORS, "contact"),
          reads=("cmd_vel", "tracks")),
     Role("replay", "a recording's sensor streams", puts=SENSORS, reads=("tracks",)),
     Role("tracker", "ECO-HC tracker", puts=("tracks",),

@@ -55,6 +55,16 @@ def routes(streams: Streams, settings: MetricSettings) -> tuple[list[RoutePoint]
     return robot, person, true_person
 
 
+def other_people(streams: Streams) -> dict[str, list[RoutePoint]]:
+    """The routes of everybody but the target, from the simulator's ground truth."""
+    found: dict[str, list[RoutePoint]] = {}
+    for r in streams.truth:
+        for p in r.msg.people:
+            if not p.is_target:
+                found.setdefault(p.person_id, []).append(RoutePoint(r.msg.stamp_ns, p.x, p.y))
+    return found
+
+
 def write_contact_sheet(recording: Path, streams: Streams, out: Path, count: int = 16) -> Path | None:
     track_stamps = [r.msg.stamp_ns for r in streams.tracks]
     frame_stamps = {stamp for stamp, _ in streams.frame_receipts}
@@ -88,13 +98,14 @@ def build_report(recording: Path, out_dir: Path, settings: MetricSettings = DEFA
     out_dir.mkdir(parents=True, exist_ok=True)
     for problem in streams.damage:
         log.warning("report: %s", problem)
-    metrics = compute_metrics(streams.truth, streams.tracks, streams.commands, streams.frame_receipts, settings)
+    metrics = compute_metrics(streams.truth, streams.tracks, streams.commands, streams.frame_receipts, settings,
+                              streams.contacts)
     (out_dir / "metrics.md").write_text(f"# {scenario}\n\n" + markdown_table({scenario: metrics}))
     (out_dir / "metrics.json").write_text(json.dumps(metrics.model_dump(), indent=2))
     robot, person, true_person = routes(streams, settings)
     if robot or person:
         render_route_map(robot, person, out_dir / "route_map.png", outline, f"Routes — {scenario}",
-                         true_person=true_person)
+                         true_person=true_person, others=other_people(streams))
     try:
         from lab.tracker.indicators import plot_indicators
     except ImportError as error:  # the tracker service is a separate part; the report works without it

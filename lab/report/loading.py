@@ -16,7 +16,16 @@ from pathlib import Path
 from lab.report.metrics import Received
 from shared.codec import DecodeError
 from shared.recording.mcapfile import RecordingReader
-from shared.schemas import GroundTruth, Message, RGBDFrame, RobotPose, TargetPose, TargetTrack, VelocityCommand
+from shared.schemas import (
+    BaseContact,
+    GroundTruth,
+    Message,
+    RGBDFrame,
+    RobotPose,
+    TargetPose,
+    TargetTrack,
+    VelocityCommand,
+)
 
 log = logging.getLogger("humanfollow.report")
 
@@ -30,6 +39,7 @@ class Streams:
     commands: list[Received[VelocityCommand]] = field(default_factory=list)
     robot_poses: list[Received[RobotPose]] = field(default_factory=list)
     target_poses: list[Received[TargetPose]] = field(default_factory=list)
+    contacts: list[Received[BaseContact]] = field(default_factory=list)
     frame_receipts: list[tuple[int, int]] = field(default_factory=list)
     """(capture stamp, receive time) of every frame, ns"""
     undecodable: int = 0
@@ -54,7 +64,7 @@ def check_usable(path: Path) -> None:
 _TYPES: dict[str, tuple[str, type[Message]]] = {
     "ground_truth": ("truth", GroundTruth), "target_track": ("tracks", TargetTrack),
     "velocity_command": ("commands", VelocityCommand), "robot_pose": ("robot_poses", RobotPose),
-    "target_pose": ("target_poses", TargetPose)}
+    "target_pose": ("target_poses", TargetPose), "base_contact": ("contacts", BaseContact)}
 
 
 def load_streams(path: Path, robot_pose_keys: Iterable[str] = ()) -> Streams:

@@ -3,11 +3,15 @@
 Pure: the inputs are lists of (receive time, message) as a recording holds them. Timing uses
 the recorder's receive times (one host clock); messages are joined by capture stamp, which the
 frame, its ground truth, its track and the commands computed from it all share (the motion
-service stamps a command with the capture stamp of the track it is based on).
+service stamps a command with the capture stamp of the track it is based on). Delays and
+durations are in sim time (the capture stamps): a command's sim time is the stamp of the newest
+ground truth received before it, so in lockstep a loaded machine changes none of them; the
+safety and identity measures come from ``lab.report.judge``.
 """
 
 from __future__ import annotations
 
+import bisect
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -16,8 +20,9 @@ from typing import Generic, TypeVar
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
 
+from lab.report.judge import judge
 from shared.geometry import CameraMount, kinect_intrinsics, robot_to_map, target_in_base
-from shared.schemas import CameraIntrinsics, GroundTruth, Message, TargetTrack, VelocityCommand
+from shared.schemas import BaseContact, CameraIntrinsics, GroundTruth, Message, TargetTrack, VelocityCommand
 
 M = TypeVar("M", bound=Message)
 
@@ -67,10 +72,23 @@ class Metrics(BaseModel):
     distance_error_p95_m: float | None
     distance_bias_m: float | None = Field(description="mean signed error (positive: lagging behind)")
     target_in_view_share: float | None
-    time_following_non_target_s: float = Field(description="commanding motion with the track on another person")
+    time_following_non_target_s: float = Field(
+        description="sim s commanding motion with the box on a bystander's visible pixels (lab.report.judge; "
+                    "by back-projection where the truth has no visible ids)")
     time_following_background_s: float = Field(description="commanding motion with the track on no person")
-    stop_after_vanish_s: tuple[float | None, ...] = Field(description="per disappearance: until commands are zero")
-    follow_after_return_s: tuple[float | None, ...] = Field(description="per return: until following the target again")
+    stop_after_vanish_s: tuple[float | None, ...] = Field(
+        description="per disappearance: sim s until commands are zero")
+    follow_after_return_s: tuple[float | None, ...] = Field(
+        description="per return: sim s until following the target again")
+    standing_in_view_s: float = Field(default=0.0, description="sim s commanded to stand while she was in view")
+    longest_standing_in_view_s: float = Field(default=0.0, description="the longest such spell, sim s")
+    longest_out_of_view_s: float = Field(default=0.0, description="her longest spell out of view, sim s")
+    personal_zone_s: float = Field(default=0.0, description="sim s with her 0.45-1.2 m from the robot")
+    collisions: int | None = Field(default=None, description="bumps of the simulated base (None: no bumper stream)")
+    contact_s: float | None = Field(default=None, description="sim s the base touched anything")
+    min_clearance_m: float | None = Field(default=None, description="closest approach to an obstacle or bystander")
+    followbench_success: bool | None = Field(
+        default=None, description="no collision and never out of view longer than 5 s")
     latency_median_ms: float | None = Field(description="frame received -> first command based on it")
     latency_p99_ms: float | None
     latency_samples: int
@@ -152,8 +170,10 @@ def visibility_events(truth: Sequence[Received[GroundTruth]], settings: MetricSe
 
 def compute_metrics(truth: Sequence[Received[GroundTruth]], tracks: Sequence[Received[TargetTrack]],
                     commands: Sequence[Received[VelocityCommand]], frame_receipts: Sequence[tuple[int, int]],
-                    settings: MetricSettings = DEFAULT_METRIC_SETTINGS) -> Metrics:
-    """``frame_receipts`` are (capture stamp, receive time) pairs of the frames, both ns."""
+                    settings: MetricSettings = DEFAULT_METRIC_SETTINGS,
+                    contacts: Sequence[Received[BaseContact]] = ()) -> Metrics:
+    """``frame_receipts`` are (capture stamp, receive time) pairs of the frames, both ns;
+    ``contacts``: the simulated base's bumper stream (empty for a real robot)."""
     truth = sorted(truth, key=lambda r: r.log_ns)
     tracks = sorted(tracks, key=lambda r: r.log_ns)
     commands = sorted(commands, key=lambda r: r.log_ns)
@@ -179,8 +199,18 @@ def compute_metrics(truth: Sequence[Received[GroundTruth]], tracks: Sequence[Rec
             span = settings.max_track_gap_s if after is None else (after.log_ns - this.log_ns) / 1e9
             wrong[subject] += min(span, settings.max_track_gap_s)
 
+    verdict = judge([(r.log_ns, r.msg) for r in truth], [(r.log_ns, r.msg) for r in tracks],
+                    [(r.log_ns, r.msg) for r in commands], [(r.log_ns, r.msg) for r in contacts], settings.mount)
+    if truth and all(r.msg.visible_ids is not None for r in truth):
+        wrong["other"] = verdict.on_non_target_s
+    truth_logs = [r.log_ns for r in truth]
+
+    def sim_s(log_ns: int) -> float:
+        """Sim time of a receipt: the stamp of the newest ground truth received by then."""
+        return truth[max(bisect.bisect_right(truth_logs, log_ns) - 1, 0)].msg.stamp_ns / 1e9
+
     vanished, returned = visibility_events(truth, settings)
-    stops = tuple(next(((c.log_ns - t) / 1e9 for c in commands
+    stops = tuple(next((sim_s(c.log_ns) - sim_s(t) for c in commands
                         if c.log_ns >= t and not moving(c.msg, settings.moving_eps)), None)
                   for t in vanished)
 
@@ -189,8 +219,8 @@ def compute_metrics(truth: Sequence[Received[GroundTruth]], tracks: Sequence[Rec
         return (moving(c.msg, settings.moving_eps) and c.msg.reason in ("following", "limit") and track is not None
                 and track_subject(track, truth_at.get(c.msg.stamp_ns), settings) == "target")
 
-    follows = tuple(next(((c.log_ns - t) / 1e9 for c in commands if c.log_ns >= t and follows_target(c)), None)
-                    for t in returned)
+    follows = tuple(next((sim_s(c.log_ns) - sim_s(t) for c in commands if c.log_ns >= t and follows_target(c)),
+                         None) for t in returned)
 
     frame_log: dict[int, int] = {}
     for stamp, log_ns in frame_receipts:
@@ -220,4 +250,8 @@ def compute_metrics(truth: Sequence[Received[GroundTruth]], tracks: Sequence[Rec
         latency_samples=len(latencies),
         motion_latency_median_ms=_percentile(motion_latencies, 50),
         motion_latency_p99_ms=_percentile(motion_latencies, 99),
+        standing_in_view_s=verdict.standing_in_view_s, longest_standing_in_view_s=verdict.longest_standing_in_view_s,
+        longest_out_of_view_s=verdict.longest_out_of_view_s, personal_zone_s=verdict.personal_zone_s,
+        collisions=verdict.collisions, contact_s=verdict.contact_s, min_clearance_m=verdict.min_clearance_m,
+        followbench_success=verdict.followbench_success,
     )

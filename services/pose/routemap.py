@@ -5,7 +5,7 @@ orientation as arrows, over the map's walls. Matplotlib with the Agg backend, no
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -67,11 +67,13 @@ def arrow_points(points: Sequence[RoutePoint], spacing_m: float, every_s: float 
 def render_route_map(robot: Sequence[RoutePoint], person: Sequence[RoutePoint], out_path: Path,
                      outline: MapOutline | None = None, title: str = "Route map",
                      style: RouteMapStyle = RouteMapStyle(),
-                     true_person: Sequence[RoutePoint] = ()) -> Path:
+                     true_person: Sequence[RoutePoint] = (),
+                     others: Mapping[str, Sequence[RoutePoint]] | None = None) -> Path:
     """Write the PNG at ``out_path`` (parent folders created, written atomically).
 
     ``true_person`` (the simulator's ground truth, when known) is drawn thin and dashed so the
-    predicted red route can be judged against it.
+    predicted red route can be judged against it; ``others`` (everybody else, by id) grey, with
+    their start marked and named.
     """
     fig, ax = plt.subplots(figsize=style.size_in, dpi=100)
     try:
@@ -83,6 +85,14 @@ def render_route_map(robot: Sequence[RoutePoint], person: Sequence[RoutePoint], 
         for i, run in enumerate(split_at_gaps(true_person, style.gap_s)):
             ax.plot(run[:, 0], run[:, 1], color="salmon", linewidth=1.0, linestyle="--",
                     label="target person (ground truth)" if i == 0 else None)
+        for name, route in (others or {}).items():
+            for i, run in enumerate(split_at_gaps(route, style.gap_s)):
+                ax.plot(run[:, 0], run[:, 1], color="0.45", linewidth=1.2, linestyle=":",
+                        label=f"{name} (ground truth)" if i == 0 else None)
+            if route:
+                ax.plot(route[0].x, route[0].y, "^", color="0.45", markersize=6)
+                ax.annotate(name, (route[0].x, route[0].y), textcoords="offset points", xytext=(4, -10), fontsize=8,
+                            color="0.3")
         for i, run in enumerate(split_at_gaps(person, style.gap_s)):
             ax.plot(run[:, 0], run[:, 1], color="red", linewidth=1.8,
                     label="target person (predicted)" if i == 0 else None)

@@ -101,7 +101,7 @@ NODE = Node(
     name="sim", summary="Simulated RGB-D camera, people and robot base, closed loop on the bus.",
     settings=SimServiceSettings, run=_run,
     inputs=(Input("cmd_vel", "queue"), Input("tracks", "queue", optional=True)),  # tracks: lockstep pacing
-    outputs=("frames", "ground_truth", "odometry", "slam_pose"),
+    outputs=("frames", "ground_truth", "odometry", "slam_pose", "contact"),
     tools={"render": _render, "watch": _watch, "list": _list},
 )
 

@@ -2,7 +2,8 @@
 
 Publishes per frame, at the scenario's sim rate: ``RGBDFrame`` on ``keys.frames``, ``GroundTruth``
 on ``keys.ground_truth``, ``RobotPose`` on ``keys.odometry`` (odom frame, drifting) and on
-``keys.slam_pose`` (map frame, small noise). Consumes ``VelocityCommand`` on ``keys.cmd_vel``
+``keys.slam_pose`` (map frame, small noise), and the bumper's score ``BaseContact`` on
+``keys.contact`` (collisions, contact time, clearances; for the judge). Consumes ``VelocityCommand`` on ``keys.cmd_vel``
 (closed loop; ignored with ``open_loop``), each through the command guard
 (``shared.command_guard``): one command source, speeds within ``command_guard.limits``;
 refused commands give the base zero and are counted in ``Health``.
@@ -122,6 +123,7 @@ def run(bus: ZenohBus | MemoryBus, settings: SimServiceSettings, stopping: threa
             base_deadman(bus, sim, deadman, commands, settings.pacing == "realtime") as arrivals, \
             bus.publisher(keys.frames) as frames, bus.publisher(keys.ground_truth) as truths, \
             bus.publisher(keys.odometry) as odometry, bus.publisher(keys.slam_pose) as slam, \
+            bus.publisher(keys.contact) as contact, \
             (bus.queue(keys.tracks, maxsize=64) if settings.pacing == "lockstep" else nullcontext()) as tracks:
         # only lockstep reads the tracker's results: an unread queue would overflow every frame
         start = time.monotonic()
@@ -139,6 +141,7 @@ def run(bus: ZenohBus | MemoryBus, settings: SimServiceSettings, stopping: threa
                 truths.put(step.truth)
                 odometry.put(step.odometry)
                 slam.put(step.slam)
+                contact.put(step.contact)
                 watchers.add(step)
                 published += 1
                 if counters is not None:

@@ -20,7 +20,7 @@ from pydantic import BaseModel, ConfigDict, Field
 
 from services.sim.body import Dresser, body_parts
 from services.sim.camera_view import CameraSettings
-from services.sim.collision import Bumper
+from services.sim.collision import Bumper, ContactMeter
 from services.sim.follower import TruthFollower
 from services.sim.groundtruth import target_truth
 from services.sim.raster import Buffers
@@ -30,9 +30,20 @@ from services.sim.scenarios import Scenario
 from services.sim.sensor import Sensor, SensorSettings
 from services.sim.walking import Timeline
 from services.sim.world import load_map
-from shared.schemas import GroundTruth, PersonState, RGBDFrame, RobotPose
+from shared.schemas import (
+    NO_PERSON_CELL,
+    PERSON_CELL_CHARS,
+    BaseContact,
+    GroundTruth,
+    PersonState,
+    RGBDFrame,
+    RobotPose,
+    VisibleIds,
+)
 
 CHEST_HEIGHT = 1.25
+VISIBLE_IDS_STEP_PX = 4
+"""Ground truth samples the renderer's person ids every this many pixels (``VisibleIds``)."""
 
 
 class SimSettings(BaseModel):
@@ -58,6 +69,7 @@ class SimStep:
     truth: GroundTruth
     odometry: RobotPose
     slam: RobotPose
+    contact: BaseContact
     buffers: Buffers    # raw render: true depth (m), person ids, target silhouette
 
 
@@ -81,7 +93,7 @@ class Simulation:
                                       scenario.leash_m, scenario.follow_pursuit)
         self.intrinsics = settings.camera.intrinsics()
         self.bumper = Bumper(self.world)
-        self.bumps = 0
+        self.contact = ContactMeter()
         self.index = -1
         self.last_visible = 1.0
 
@@ -104,6 +116,7 @@ class Simulation:
         self.index += 1
         now = self.time_of(self.index)
         bodies = [timeline.at(now) for timeline in self.timelines]
+        bumped = False
         if self.index > 0:
             if not self.closed_loop:
                 target = bodies[self.target_index]
@@ -113,11 +126,16 @@ class Simulation:
             before, odom_before = self.base.pose, self.base.odom
             self.base.step(self.dt, now)
             people_xy = [(b.x, b.y) for b in bodies]
-            if self.bumper.blocked(self.base.pose.x, self.base.pose.y, people_xy) and \
-                    not self.bumper.blocked(before.x, before.y, people_xy):
+            bumped = self.bumper.blocked(self.base.pose.x, self.base.pose.y, people_xy) and \
+                not self.bumper.blocked(before.x, before.y, people_xy)
+            if bumped:
                 self.base.bump(before, odom_before)
-                self.bumps += 1
         pose = self.base.pose
+        clear = self.bumper.clearances(pose.x, pose.y, [(p.person_id, b.x, b.y) for p, b in
+                                                        zip(self.scenario.people, bodies)],
+                                       self.scenario.people[self.target_index].person_id)
+        if self.index > 0:  # the first frame shows the start, no step was taken
+            self.contact.add(self.dt, bumped, clear)
         people = [PersonToDraw(i, body_parts(b, d), i == self.target_index)
                   for i, (b, d) in enumerate(zip(bodies, self.dressers))]
         buf, view = self.renderer.render(pose.x, pose.y, pose.yaw, people)
@@ -136,7 +154,8 @@ class Simulation:
             stamp_ns=stamp, seq=seq, frame_seq=seq, target_box=box, visible_fraction=visible,
             target_distance_m=distance, robot=truth_pose,
             people=tuple(PersonState(person_id=p.person_id, x=b.x, y=b.y, yaw=b.yaw, is_target=p.is_target)
-                         for p, b in zip(self.scenario.people, bodies)))
+                         for p, b in zip(self.scenario.people, bodies)),
+            visible_ids=visible_ids(buf.ids, VISIBLE_IDS_STEP_PX))
         frame = RGBDFrame(stamp_ns=stamp, seq=seq, intrinsics=self.intrinsics, rgb=rgb, depth=depth)
         odo = self.base.odom
         odometry = RobotPose(stamp_ns=stamp, seq=seq, frame_id="odom", x=odo.x, y=odo.y, yaw=odo.yaw,
@@ -145,13 +164,32 @@ class Simulation:
         s = self.settings.robot
         slam = RobotPose(stamp_ns=stamp, seq=seq, frame_id="map", x=slam_pose.x, y=slam_pose.y, yaw=slam_pose.yaw,
                          source="slam", covariance=_diag(s.slam_sigma_xy ** 2, s.slam_sigma_yaw ** 2))
-        return SimStep(self.index, now, frame, truth, odometry, slam, buf)
+        contact = BaseContact(stamp_ns=stamp, seq=seq, bumps=self.contact.bumps, contact_s=self.contact.contact_s,
+                              touching=clear.touching, clearance_m=clear.nearest_m,
+                              target_clearance_m=clear.target_m)
+        return SimStep(self.index, now, frame, truth, odometry, slam, contact, buf)
+
+    @property
+    def bumps(self) -> int:
+        return self.contact.bumps
 
     def run(self, frames: int | None = None) -> Iterator[SimStep]:
         """Generator of the next ``frames`` steps (default: the rest of the scenario)."""
         total = self.frame_count if frames is None else self.index + 1 + frames
         while self.index + 1 < total:
             yield self.step()
+
+
+_CELL_TABLE = np.frombuffer((NO_PERSON_CELL + PERSON_CELL_CHARS).encode(), np.uint8)
+
+
+def visible_ids(ids: np.ndarray, step_px: int) -> VisibleIds:
+    """The person id map (-1 = scenery) sampled at the centre of every ``step_px`` cell."""
+    half = step_px // 2
+    sampled = ids[half::step_px, half::step_px]
+    index = np.clip(sampled.astype(np.int32) + 1, 0, len(_CELL_TABLE) - 1)
+    return VisibleIds(step_px=step_px, columns=sampled.shape[1], rows=sampled.shape[0],
+                      cells=_CELL_TABLE[index].tobytes().decode())
 
 
 def _diag(var_xy: float, var_yaw: float) -> tuple[float, ...]:

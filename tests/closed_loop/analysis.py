@@ -17,8 +17,11 @@ Definitions (docs/closed_loop.md):
 * the robot *stops* at the first zero command with a ``stopped-*`` reason; it *follows* when a
   command moves it with the reason ``following``/``limit`` and the track it is based on lies on
   the target (:func:`track_on_target`);
-* a track lies *on another person* as ``tests.closed_loop.image_boxes.track_on_other_person``
-  decides.
+* a track lies *on another person* when its centre lies on that person's visible pixels at a
+  matching depth (``lab.report.judge.box_subject``, from the simulator's ``visible_ids``); for
+  ground truth without them, as ``tests.closed_loop.image_boxes.track_on_other_person`` decides;
+* durations are sim time: each frame lasts until the next, under the newest command received
+  before the next (``lab.report.judge.commands_in_effect``).
 """
 
 from __future__ import annotations
@@ -28,6 +31,7 @@ import math
 from collections.abc import Callable
 from dataclasses import dataclass
 
+from lab.report.judge import Judgement, judge
 from lab.report.metrics import moving
 from shared.schemas import GroundTruth, PersonState, VelocityCommand
 from tests.closed_loop.graph import Streams
@@ -208,7 +212,11 @@ class WrongFollowing:
 
 
 def following_non_target(streams: Streams) -> WrongFollowing:
-    """Wall seconds the robot was commanded to move with its track on a non-target person."""
+    """Sim seconds the robot was commanded to move with its box on a non-target person (by the
+    visible pixels; by the projected outlines where the truth has no visible ids, wall seconds)."""
+    if streams.truth and all(g.visible_ids is not None for _, g in streams.truth):
+        verdict = judge_run(streams)
+        return WrongFollowing(verdict.on_non_target_s, verdict.on_non_target_examples)
     truth_at = {g.stamp_ns: g for _, g in streams.truth}
     track_at = {t.stamp_ns: t for _, t in streams.tracks}
     total, examples = 0.0, []
@@ -226,6 +234,11 @@ def following_non_target(streams: Streams) -> WrongFollowing:
                 examples.append(f"sim {c.stamp_ns / 1e9:.2f} s: track {track.box} on {who}, "
                                 f"command {c.linear:+.2f} m/s")
     return WrongFollowing(total, tuple(examples))
+
+
+def judge_run(streams: Streams) -> Judgement:
+    """The judge's safety and identity measures of the run (``lab.report.judge``)."""
+    return judge(streams.truth, streams.tracks, streams.commands, streams.contacts)
 
 
 def frames_in_view(streams: Streams, person_id: str) -> int:

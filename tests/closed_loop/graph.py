@@ -7,8 +7,9 @@ and with the pacing the test asks for) and the recorder is skipped (it would wri
 frames; the test records the small streams itself). Re-id keeps its gallery in the test's
 temporary folder, so it enrols the person afresh and never reads or writes ``var/reid``.
 
-A :class:`Watch` (an in-test Zenoh client) records every ``GroundTruth``, ``TargetTrack`` and
-``VelocityCommand`` with its receive time on the host's monotonic clock.
+A :class:`Watch` (an in-test Zenoh client) records every ``GroundTruth``, ``TargetTrack``,
+``VelocityCommand``, ``Reacquired`` and the simulated bumper's ``BaseContact`` with its receive
+time on the host's monotonic clock.
 """
 
 from __future__ import annotations
@@ -25,7 +26,7 @@ from pathlib import Path
 from typing import Self, TypeVar
 
 from shared.bus import ZenohBus
-from shared.schemas import GroundTruth, Message, Reacquired, TargetTrack, VelocityCommand
+from shared.schemas import BaseContact, GroundTruth, Message, Reacquired, TargetTrack, VelocityCommand
 from shared.settings import BusSettings
 from tests.procs import ServiceProcess
 
@@ -46,6 +47,7 @@ class Streams:
     tracks: list[tuple[float, TargetTrack]] = field(default_factory=list)
     commands: list[tuple[float, VelocityCommand]] = field(default_factory=list)
     reacquired: list[tuple[float, Reacquired]] = field(default_factory=list)
+    contacts: list[tuple[float, BaseContact]] = field(default_factory=list)
 
 
 class Watch:
@@ -73,6 +75,7 @@ class Watch:
             self._bus.subscribe(keys.tracks, self._recorder(self._streams.tracks)),
             self._bus.subscribe(keys.cmd_vel, self._recorder(self._streams.commands)),
             self._bus.subscribe(keys.reacquired, self._recorder(self._streams.reacquired)),
+            self._bus.subscribe(keys.contact, self._recorder(self._streams.contacts)),
         ]
         return self
 
@@ -84,7 +87,8 @@ class Watch:
     def snapshot(self) -> Streams:
         with self._lock:
             return Streams(list(self._streams.truth), list(self._streams.tracks),
-                           list(self._streams.commands), list(self._streams.reacquired))
+                           list(self._streams.commands), list(self._streams.reacquired),
+                           list(self._streams.contacts))
 
     def wait_for_command(self, predicate: Callable[[VelocityCommand], bool], timeout: float,
                          after: float) -> float | None:

@@ -3,6 +3,7 @@
     python -m tests.closed_loop.measure                                # the three scenarios, lockstep
     python -m tests.closed_loop.measure --scenario distractor --open-loop   # robot on the sim's follower
     python -m tests.closed_loop.measure --pacing realtime
+    python -m tests.closed_loop.measure --scenario lookalike_crossing --seed 1 --seed 2 --seed 3
 
 Each scenario runs on the same process graph as the tests (tests/closed_loop/graph.py). With
 ``--open-loop`` the simulator drives the robot with its ground-truth follower (on the scenario's
@@ -25,6 +26,7 @@ from tests.closed_loop.analysis import (
     following_non_target,
     frames_in_view,
     judge_absences,
+    judge_run,
     reacquired_after_face,
 )
 from tests.closed_loop.graph import running_graph
@@ -37,9 +39,9 @@ def _fmt(value: float | None, scale: float = 1.0, digits: int = 2) -> str:
 
 
 def measure(scenario: str, pacing: str, open_loop: bool, workdir: Path, keep: Path | None = None,
-            sets: tuple[str, ...] = ()) -> str:
+            sets: tuple[str, ...] = (), seed: int = 1) -> str:
     """One table row for ``scenario``; with ``keep``, the streams (pickle) and logs are kept there."""
-    args = [f"--{pacing}"] + (["--lockstep-timeout-s", "0.5"] if pacing == "lockstep" else [])
+    args = [f"--{pacing}", "--seed", str(seed)] + (["--lockstep-timeout-s", "0.5"] if pacing == "lockstep" else [])
     args += ["--open-loop"] if open_loop else []
     with running_graph(free_tcp_port(), workdir, sets) as (graph, watch):
         with graph.sim(scenario, *args) as sim:
@@ -56,7 +58,8 @@ def measure(scenario: str, pacing: str, open_loop: bool, workdir: Path, keep: Pa
 
     receipts = [(g.stamp_ns, round(t * 1e9)) for t, g in streams.truth]
     metrics = compute_metrics(received(streams.truth), received(streams.tracks), received(streams.commands),
-                              receipts, MetricSettings())
+                              receipts, MetricSettings(), received(streams.contacts))
+    verdict = judge_run(streams)
     verdicts = judge_absences(streams)
     others = [p.person_id for p in get_scenario(scenario).people if not p.is_target]
     seen = ", ".join(f"{who} {frames_in_view(streams, who)}" for who in others) or "-"
@@ -65,17 +68,24 @@ def measure(scenario: str, pacing: str, open_loop: bool, workdir: Path, keep: Pa
                          for v in verdicts) or "none"
     reacquired = " / ".join(_fmt(reacquired_after_face(streams, v.absence)) for v in verdicts
                             if v.absence.face_back_s is not None) or "none"
-    return (f"| {scenario}{' (open loop)' if open_loop else ''} | {len(verdicts)} | "
+    success = "n/a" if verdict.followbench_success is None else ("yes" if verdict.followbench_success else "NO")
+    return (f"| {scenario}{' (open loop)' if open_loop else ''} | {seed} | {len(verdicts)} | "
             f"{stops} | {reacquired} | {follows} | "
             f"{_fmt(metrics.distance_error_median_m)} / {_fmt(metrics.distance_error_p95_m)} | "
             f"{_fmt(metrics.latency_median_ms, digits=0)} / {_fmt(metrics.latency_p99_ms, digits=0)} | "
-            f"{_fmt(following_non_target(streams).seconds)} | {seen} |")
+            f"{_fmt(following_non_target(streams).seconds)} | {seen} | "
+            f"{verdict.collisions} / {_fmt(verdict.contact_s)} | {_fmt(verdict.min_clearance_m)} | "
+            f"{_fmt(verdict.longest_standing_in_view_s)} | {_fmt(verdict.longest_out_of_view_s, digits=1)} | "
+            f"{success} | {_fmt(verdict.personal_zone_s, digits=1)} |")
 
 
-HEADER = ("| scenario | disappearances | stop after vanishing, s | Reacquired after the face is back, s | "
+HEADER = ("| scenario | seed | disappearances | stop after vanishing, s | Reacquired after the face is back, s | "
           "following again after the face is back, s | "
           "distance error median / p95 (PL = 0), m | frame-to-command latency median / p99, ms | "
-          "following a non-target, s | frames with the others in view |\n|---|---|---|---|---|---|---|---|---|")
+          "following a non-target, s | frames with the others in view | collisions / contact, s | "
+          "closest to an obstacle or bystander, m | longest standing while she is in view, s | "
+          "longest out of view, s | FollowBench success | in her personal zone, s |"
+          "\n|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -86,15 +96,19 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--open-loop", action="store_true", help="robot driven by the sim's truth follower")
     parser.add_argument("--set", action="append", default=[], dest="sets", metavar="SERVICE.FLAG=VALUE",
                         help="launcher override, e.g. motion.max-linear=0.5")
-    parser.add_argument("--keep", type=Path, help="keep each run's streams.pkl and logs in KEEP/<scenario>/")
+    parser.add_argument("--seed", type=int, action="append", dest="seeds", help="simulator seed (repeatable; "
+                                                                                 "default 1)")
+    parser.add_argument("--keep", type=Path, help="keep each run's streams.pkl and logs in KEEP/<scenario>-<seed>/")
     args = parser.parse_args(argv)
     logging.basicConfig(level=logging.INFO, format="%(asctime)s %(levelname)s %(message)s")
     rows = []
     for scenario in args.scenarios or ["short_disappearance", "long_disappearance", "distractor"]:
-        with tempfile.TemporaryDirectory(prefix="closed_loop_") as workdir:
-            keep = None if args.keep is None else args.keep / scenario
-            rows.append(measure(scenario, args.pacing, args.open_loop, Path(workdir), keep, tuple(args.sets)))
-        log.info("%s", rows[-1])
+        for seed in args.seeds or [1]:
+            with tempfile.TemporaryDirectory(prefix="closed_loop_") as workdir:
+                keep = None if args.keep is None else args.keep / f"{scenario}-{seed}"
+                rows.append(measure(scenario, args.pacing, args.open_loop, Path(workdir), keep, tuple(args.sets),
+                                    seed))
+            log.info("%s", rows[-1])
     print(HEADER)
     print("\n".join(rows))
     return 0

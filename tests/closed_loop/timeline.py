@@ -7,6 +7,7 @@ simulator's truth, and what the controller commanded.
 
 from __future__ import annotations
 
+from lab.report.judge import box_subject
 from shared.schemas import GroundTruth, TargetTrack, VelocityCommand
 from tests.closed_loop.graph import Streams
 from tests.closed_loop.image_boxes import track_on_other_person, track_on_target
@@ -15,6 +16,9 @@ from tests.closed_loop.image_boxes import track_on_other_person, track_on_target
 def _subject(track: TargetTrack, truth: GroundTruth | None) -> str:
     if truth is None:
         return "?"
+    visible = box_subject(track, truth)
+    if visible is not None:
+        return "-" if visible == "background" else visible
     if track_on_target(track, truth):
         return "target"
     return track_on_other_person(track, truth) or "-"

@@ -217,7 +217,7 @@ def test_every_topic_of_keys_py_has_a_publisher_and_a_reader() -> None:
     assert len(topics) >= 10  # a new topic in keys.py needs its publishers and readers in roles.py
     for name in topics:
         assert publishers_of(name), f"no role publishes {name}"
-        assert readers_of(name) - {"recorder"} or name in ("gallery", "ground_truth"), f"nobody reads {name}"
+        assert readers_of(name) - {"recorder"} or name in ("gallery", "ground_truth", "contact"), f"nobody reads {name}"
     services = [name for name in dir(Keys) if isinstance(getattr(Keys, name), property)
                 and hasattr(getattr(keys, name), "request")]
     for name in services:

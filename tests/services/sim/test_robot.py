@@ -119,3 +119,25 @@ def test_bumper_stops_robot_before_a_person() -> None:
     gap = math.dist((sim.base.pose.x, sim.base.pose.y), (2.0, -1.0))
     assert sim.bumps >= 1
     assert ROBOT_RADIUS_M + PERSON_RADIUS_M - 0.05 < gap < ROBOT_RADIUS_M + PERSON_RADIUS_M + 0.1
+
+
+def test_the_bumper_publishes_bumps_contact_time_and_what_it_touched() -> None:
+    from services.sim.scenarios import get_scenario
+    from services.sim.simulation import Simulation
+    from tests.services.sim.sim_studio import LOW_RES
+
+    sim = Simulation(get_scenario("short_disappearance"), 1, LOW_RES, closed_loop=True)
+    first = sim.step().contact
+    assert first.bumps == 0 and first.contact_s == 0.0 and first.touching == ()
+    assert first.clearance_m is not None and first.target_clearance_m is not None
+    sim.base.pose = Pose2D(0.0, 3.0, math.pi / 2)        # facing the north wall (y = 4), 1 m away
+    contacts = []
+    for _ in range(90):
+        sim.command(1.0, 0.0)
+        contacts.append(sim.step().contact)
+    last = contacts[-1]
+    assert last.bumps == sim.bumps >= 1 and "wall" in last.touching
+    touching_frames = sum(1 for c in contacts if c.touching)
+    assert last.contact_s >= touching_frames / LOW_RES.fps - 1e-9 > 0.0
+    assert min(c.clearance_m for c in contacts if c.clearance_m is not None) <= 0.02
+    assert [c.bumps for c in contacts] == sorted(c.bumps for c in contacts)   # cumulative
