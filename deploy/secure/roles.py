@@ -58,7 +58,7 @@ ROLES: tuple[Role, ...] = (
     Role("reid", "face re-identification", puts=("target_init", "reacquired", "gallery"),
          reads=("frames", "tracks"), serves=("enrol",), asks=("tracker_init",)),
     Role("motion", "the velocity controller: the only role that commands the base",
-         puts=("cmd_vel",), reads=("tracks",)),
+         puts=("cmd_vel",), reads=("tracks", "frames")),
     Role("pose", "robot and target pose", puts=("target_pose",),
          reads=("odometry", "slam_pose", "tracks", "ground_truth")),
     Role("recorder", "writes every key of the robot to MCAP", reads=("everything",)),

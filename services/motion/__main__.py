@@ -17,7 +17,7 @@ def _run(rt: ServiceRuntime, settings: MotionSettings) -> None:
 NODE = Node(
     name="motion", summary="Follow the tracked person: TargetTrack in, VelocityCommand out.",
     settings=MotionSettings, run=_run,
-    inputs=(Input("tracks", "latest"),), outputs=("cmd_vel",),
+    inputs=(Input("tracks", "latest"), Input("frames", "callback", optional=True)), outputs=("cmd_vel",),
 )
 
 

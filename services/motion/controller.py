@@ -174,6 +174,10 @@ class FollowController:
     def speeds(self) -> tuple[float, float]:
         return self._linear, self._angular
 
+    def hold(self, linear: float, angular: float) -> None:
+        """The speeds actually sent (after a safety limit): the next step ramps from these."""
+        self._linear, self._angular = linear, angular
+
     def observe(self, obs: Observation) -> None:
         """Take a new tracker result; the newest received one is the one that counts.
 

@@ -5,17 +5,28 @@ finite, centre inside the image, depth within the sensor range) and fresh by its
 (``shared.freshness``, limit ``controller.stale_after_s``). The controller then times the track
 from its estimated capture time, not from its arrival, so motion never acts on a track older
 than its staleness limit, however late it was delivered.
+
+Depth frames (:meth:`MotionCore.on_frame`, off the command path) become obstacle points without
+the target's body (``services.motion.obstacles``); every command then passes the obstacle limiter
+(``services.motion.safety``), which slows, stops or turns the base so that it never drives within
+``safety.stop_distance_m`` of anything but her. Without depth frames nothing is limited.
 """
 
 from __future__ import annotations
 
+import logging
+
 from pydantic import BaseModel, ConfigDict, Field
 
 from services.motion.controller import ControllerSettings, ControlOutput, FollowController, Observation
+from services.motion.obstacles import Cloud, ObstacleMemory, ObstacleSettings, Pose, TargetBody, obstacle_cloud
+from services.motion.safety import ObstacleLimiter, SafetySettings
 from shared.freshness import CaptureClock, FreshnessSettings
 from shared.geometry import CameraMount, PlanarPoint, kinect_intrinsics, target_in_base
 from shared.plausibility import Implausible, TrackLimits, check_track
-from shared.schemas import CameraIntrinsics, TargetTrack
+from shared.schemas import CameraIntrinsics, RGBDFrame, TargetTrack
+
+log = logging.getLogger("humanfollow.motion")
 
 
 class MotionSettings(BaseModel):
@@ -36,6 +47,8 @@ class MotionSettings(BaseModel):
         description="maximum command rate, Hz: tracks arriving faster wait (the newest counts), so a flood "
         "of tracks cannot flood the base")
     tracks: TrackLimits = Field(default_factory=TrackLimits, description="what a track must satisfy to be used")
+    obstacles: ObstacleSettings = Field(default_factory=ObstacleSettings, description="depth image -> obstacles")
+    safety: SafetySettings = Field(default_factory=SafetySettings, description="the obstacle limiter")
 
 
 class MotionCore:
@@ -46,6 +59,16 @@ class MotionCore:
         self.controller = FollowController(settings.controller)
         self.rejected_tracks = 0
         self.clock = CaptureClock(FreshnessSettings(max_age_s=settings.controller.stale_after_s))
+        self.limiter = ObstacleLimiter(settings.safety)
+        self.memory = ObstacleMemory(settings.obstacles, settings.intrinsics, settings.mount)
+        self._body: TargetBody | None = None      # written by on_track, read by on_frame (another thread)
+        self._cloud: Cloud | None = None          # written by on_frame, read by command
+        self._pose = Pose()                       # dead-reckoned from the commands sent (obstacle memory)
+        self._sent = (0.0, 0.0)
+        self._last_command_s: float | None = None
+        self._target: PlanarPoint | None = None
+        self.action = "clear"
+        self.limited_commands = 0
 
     def admit(self, track: TargetTrack, arrived_s: float) -> tuple[Implausible | None, float]:
         """Whether the track may be used, and its age by capture stamp when it arrived (>= 0)."""
@@ -71,8 +94,35 @@ class MotionCore:
         position = self.position_of(track)
         if position is None and track.pl == 0:
             self.rejected_tracks += 1
+        self._body = TargetBody(track.box, track.depth_m, position) if track.depth_m > 0 else None
+        self._target = position if track.pl == 0 else None
         self.controller.observe(Observation(track.stamp_ns, received_s, track.pl, track.track_id, position))
         return position
 
+    def on_frame(self, frame: RGBDFrame) -> None:
+        """Obstacles of a depth frame, without her body as the newest track shows it."""
+        if frame.depth is None or not self.settings.safety.enabled:
+            return
+        self._cloud = obstacle_cloud(frame.depth, frame.stamp_ns, frame.intrinsics, self.settings.mount,
+                                     self.settings.obstacles, self._body)
+
     def command(self, now_s: float) -> ControlOutput:
-        return self.controller.step(now_s)
+        out = self.controller.step(now_s)
+        dt = 0.0 if self._last_command_s is None else min(max(now_s - self._last_command_s, 0.0), 0.2)
+        self._last_command_s = now_s
+        self._pose = self._pose.moved(*self._sent, dt)
+        cloud = self._cloud
+        if cloud is not None and cloud.stamp_ns != self.memory.newest_stamp_ns:
+            self.memory.add(cloud, self._pose, now_s)
+        if self.memory.newest_stamp_ns is not None and out.linear > 0.0:
+            limited = self.limiter.limit(out.linear, out.angular, self.memory.points(self._pose, now_s),
+                                         self._target)
+            if limited.action != self.action:
+                log.info("motion: obstacle limiter %s (free %.2f m)", limited.action, limited.free_m)
+                self.action = limited.action
+            if limited.linear != out.linear or limited.angular != out.angular:
+                self.limited_commands += 1
+                self.controller.hold(limited.linear, limited.angular)
+                out = ControlOutput(limited.linear, limited.angular, "limit", out.source_stamp_ns)
+        self._sent = (out.linear, out.angular)
+        return out

@@ -8,6 +8,8 @@ arriving sooner after the last track-triggered command waits (the heartbeat neve
 than a period after any command), so a flood of tracks cannot flood the base, and in lockstep a
 track never waits for a heartbeat that just went out. Tracks are admitted by :meth:`MotionCore.admit`
 (plausible, and fresh by their capture stamp); refused ones are counted per kind in ``Health``.
+Depth frames arrive on a callback of their own (``keys.frames``, shared memory on one host) and
+become the obstacle limiter's points there, so the command path only checks its arc.
 """
 
 from __future__ import annotations
@@ -17,6 +19,7 @@ import math
 import threading
 import time
 from collections.abc import Callable
+from contextlib import nullcontext
 from typing import Protocol
 
 from services.motion.core import MotionCore
@@ -24,7 +27,7 @@ from shared.bus import ZenohBus
 from shared.membus import MemoryBus
 from shared.plausibility import Rejections
 from shared.runtime import Counters
-from shared.schemas import TargetTrack, VelocityCommand
+from shared.schemas import RGBDFrame, TargetTrack, VelocityCommand
 
 log = logging.getLogger("humanfollow.motion")
 
@@ -129,7 +132,15 @@ def run_motion(core: MotionCore, bus: ZenohBus | MemoryBus, stopping: threading.
                counters: Counters | None = None) -> MotionLoop:
     """The service loop on ``bus`` (ZenohBus or MemoryBus) until ``stopping`` is set."""
     keys = bus.keys
-    with bus.latest(keys.tracks) as tracks, bus.publisher(keys.cmd_vel) as commands:
+
+    def on_frame(frame: RGBDFrame) -> None:
+        try:
+            core.on_frame(frame)
+        except Exception:  # a Zenoh callback swallows exceptions: log them, the commands go on
+            log.exception("motion: obstacle extraction failed for frame %d", frame.seq)
+
+    depth = bus.subscribe(keys.frames, on_frame) if core.settings.safety.enabled else nullcontext()
+    with depth, bus.latest(keys.tracks) as tracks, bus.publisher(keys.cmd_vel) as commands:
         loop = MotionLoop(core, tracks, commands, rejections=Rejections(counters, log))
         while not stopping.is_set():
             loop.run_once()

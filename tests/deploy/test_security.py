@@ -39,7 +39,7 @@ pytestmark = pytest.mark.integration
 
 ATTACKERS = [role for role in CLIENT_ROLES if role != "motion"]
 TRACKER_INITIALISERS = {"reid", "operator"}
-FRAME_READERS = {"tracker", "reid", "recorder", "viewer", "operator"}
+FRAME_READERS = {"tracker", "reid", "motion", "recorder", "viewer", "operator"}   # motion: depth obstacles
 CONTROLS = iter(range(900_000, 1_000_000))
 
 

@@ -193,7 +193,7 @@ def test_the_cli_refuses_a_non_empty_folder_and_a_plain_listener(bundle: Path, t
     assert secure_main(["init", "--out", str(bundle)]) == 2
     assert secure_main(["init", "--out", str(tmp_path / "new"), "--listen", "tcp/0.0.0.0:7447"]) == 2
     assert secure_main(["roles"]) == 0
-    assert "| `motion` | `motion/cmd_vel` | `tracker/track` |" in capsys.readouterr().out
+    assert "| `motion` | `motion/cmd_vel` | `tracker/track`, `camera/frame` |" in capsys.readouterr().out
 
 
 # --- the role table ----------------------------------------------------------------------------
@@ -203,7 +203,7 @@ def test_least_privilege_in_the_table() -> None:
     assert publishers_of("reacquired") == {"reid"}
     assert {role.name for role in ROLES if "tracker_init" in role.asks} == {"reid", "operator"}
     assert {role.name for role in ROLES if "enrol" in role.asks} == {"operator"}
-    assert readers_of("frames") == {"tracker", "reid", "recorder", "viewer", "operator"}
+    assert readers_of("frames") == {"tracker", "reid", "motion", "recorder", "viewer", "operator"}  # motion: obstacles
     assert readers_of("gallery") == {"recorder"}
     viewer = BY_NAME["viewer"]
     assert (viewer.puts, viewer.serves, viewer.asks) == ((), (), ())

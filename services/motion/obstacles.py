@@ -1,0 +1,173 @@
+"""What is in the way: obstacle points on the floor plane, from the depth image (pure, no I/O).
+
+    cloud = obstacle_cloud(depth, intrinsics, mount, settings, exclude=TargetBody(box, depth_m, xy))
+    memory.add(cloud, pose); points = memory.points(pose)     # (N, 2) base_link x, y
+
+:func:`obstacle_cloud` back-projects every ``step_px``-th depth pixel into ``base_link``
+(``shared.geometry``), keeps what stands between ``min_height_m`` and ``max_height_m`` above the
+floor (not the floor, not the ceiling) within ``max_range_m``, drops the target's own body (the
+tracked box at her depth, and anything within ``target_radius_m`` of her floor position) and
+thins the rest to one point per ``cell_m`` square.
+
+The camera sees only its field of view, and from 1.2 m high nothing low near the base: a man
+beside the robot is out of the image while it drives past him. :class:`ObstacleMemory` therefore
+keeps the points of the last ``memory_s`` in a frame dead-reckoned from the commands the base
+was given, and adds those that now lie *outside* the field of view to the current image's (inside
+it, the current image is the truth: a person who walked away is gone from it).
+"""
+
+from __future__ import annotations
+
+import math
+from collections import deque
+from dataclasses import dataclass
+
+import numpy as np
+from pydantic import BaseModel, ConfigDict, Field
+
+from shared.geometry import CameraMount, PlanarPoint
+from shared.schemas import Box, CameraIntrinsics
+
+
+class ObstacleSettings(BaseModel):
+    """How the depth image becomes obstacle points."""
+
+    model_config = ConfigDict(frozen=True, extra="forbid")
+
+    step_px: int = Field(default=4, ge=1, le=16, description="use every this-many-th depth pixel (each axis)")
+    min_height_m: float = Field(default=0.1, ge=0.0, description="points lower than this are the floor, m")
+    max_height_m: float = Field(default=1.8, gt=0.0, description="points higher than this pass over the robot, m")
+    max_range_m: float = Field(default=4.0, gt=0.0, description="points farther than this are ignored, m")
+    cell_m: float = Field(default=0.05, gt=0.0, description="one obstacle point per this square, m")
+    target_radius_m: float = Field(
+        default=0.45, ge=0.0, description="points this close to her floor position are her body, m")
+    target_depth_band_m: float = Field(
+        default=0.5, ge=0.0, description="points inside her box within this of her depth are her body, m")
+    memory_s: float = Field(default=1.5, ge=0.0, description="points out of view are remembered this long, s")
+
+
+@dataclass(frozen=True)
+class TargetBody:
+    """The target's own body, excluded from the obstacles."""
+
+    box: Box
+    depth_m: float
+    position: PlanarPoint | None
+
+
+@dataclass(frozen=True)
+class Cloud:
+    """Obstacle points of one depth image: (N, 2) x, y in ``base_link``, and its capture stamp."""
+
+    stamp_ns: int
+    xy: np.ndarray
+
+
+class _Rays:
+    """The subsampled pixel grid and its rays in ``base_link`` (a point at optical depth z is
+    ``origin + z * direction``), cached per camera, mount and step."""
+
+    def __init__(self, intrinsics: CameraIntrinsics, mount: CameraMount, step: int) -> None:
+        v, u = np.mgrid[step // 2:intrinsics.height:step, step // 2:intrinsics.width:step]
+        self.u, self.v = u.astype(np.float32), v.astype(np.float32)
+        optical = np.stack(((self.u - intrinsics.cx) / intrinsics.fx, (self.v - intrinsics.cy) / intrinsics.fy,
+                            np.ones_like(self.u)), axis=-1)
+        direction = (optical @ mount.rotation().T).astype(np.float32)
+        self.dx, self.dy, self.dz = direction[..., 0], direction[..., 1], direction[..., 2]
+        self.origin = mount.translation().astype(np.float32)
+
+
+_RAYS: dict[tuple[CameraIntrinsics, CameraMount, int], _Rays] = {}
+
+
+def _rays(intrinsics: CameraIntrinsics, mount: CameraMount, step: int) -> _Rays:
+    rays = _RAYS.get((intrinsics, mount, step))
+    if rays is None:
+        rays = _RAYS[(intrinsics, mount, step)] = _Rays(intrinsics, mount, step)
+    return rays
+
+
+def obstacle_cloud(depth: np.ndarray, stamp_ns: int, intrinsics: CameraIntrinsics, mount: CameraMount,
+                   settings: ObstacleSettings, exclude: TargetBody | None = None) -> Cloud:
+    """The obstacle points of one depth image (uint16, ``intrinsics.depth_scale`` m per unit)."""
+    s = settings
+    rays = _rays(intrinsics, mount, s.step_px)
+    half = s.step_px // 2
+    z = depth[half::s.step_px, half::s.step_px].astype(np.float32) * np.float32(intrinsics.depth_scale)
+    height = rays.origin[2] + z * rays.dz
+    valid = (z > 0) & (z < s.max_range_m) & (height >= s.min_height_m) & (height <= s.max_height_m)
+    if exclude is not None and exclude.depth_m > 0:
+        b = exclude.box
+        inside = (rays.u >= b.x) & (rays.u <= b.x + b.w) & (rays.v >= b.y) & (rays.v <= b.y + b.h)
+        valid &= ~(inside & (np.abs(z - exclude.depth_m) <= s.target_depth_band_m))
+    zv = z[valid]
+    x = rays.origin[0] + zv * rays.dx[valid]
+    y = rays.origin[1] + zv * rays.dy[valid]
+    if exclude is not None and exclude.position is not None and len(x):
+        p = exclude.position
+        away = np.hypot(x - p.x, y - p.y) > s.target_radius_m
+        x, y = x[away], y[away]
+    if not len(x):
+        return Cloud(stamp_ns, np.empty((0, 2)))
+    ix = np.floor(x / s.cell_m).astype(np.int64)
+    iy = np.floor(y / s.cell_m).astype(np.int64)
+    cells = np.unique((ix << 32) + (iy & 0xFFFFFFFF))
+    cx, cy = cells >> 32, (cells & 0xFFFFFFFF).astype(np.int64)
+    cy = np.where(cy >= 1 << 31, cy - (1 << 32), cy)
+    return Cloud(stamp_ns, (np.column_stack((cx, cy)).astype(np.float64) + 0.5) * s.cell_m)
+
+
+@dataclass(frozen=True)
+class Pose:
+    """Dead-reckoned base pose (x, y, yaw) in the memory's own frame."""
+
+    x: float = 0.0
+    y: float = 0.0
+    yaw: float = 0.0
+
+    def moved(self, linear: float, angular: float, dt: float) -> Pose:
+        mid = self.yaw + 0.5 * angular * dt
+        return Pose(self.x + linear * dt * math.cos(mid), self.y + linear * dt * math.sin(mid),
+                    self.yaw + angular * dt)
+
+
+def _to_frame(xy: np.ndarray, pose: Pose) -> np.ndarray:
+    c, s = math.cos(pose.yaw), math.sin(pose.yaw)
+    return np.column_stack((pose.x + c * xy[:, 0] - s * xy[:, 1], pose.y + s * xy[:, 0] + c * xy[:, 1]))
+
+
+def _from_frame(xy: np.ndarray, pose: Pose) -> np.ndarray:
+    c, s = math.cos(pose.yaw), math.sin(pose.yaw)
+    dx, dy = xy[:, 0] - pose.x, xy[:, 1] - pose.y
+    return np.column_stack((c * dx + s * dy, -s * dx + c * dy))
+
+
+class ObstacleMemory:
+    """The newest cloud, plus remembered points now outside the camera's horizontal field of view."""
+
+    def __init__(self, settings: ObstacleSettings, intrinsics: CameraIntrinsics, mount: CameraMount) -> None:
+        self.settings = settings
+        self.half_fov = math.atan2(intrinsics.width / 2.0, intrinsics.fx)
+        self.mount = mount
+        self._past: deque[tuple[float, np.ndarray]] = deque()
+        self._current: np.ndarray = np.empty((0, 2))
+        self.newest_stamp_ns: int | None = None
+
+    def add(self, cloud: Cloud, pose: Pose, now_s: float) -> None:
+        self._current = _to_frame(cloud.xy, pose)
+        self.newest_stamp_ns = cloud.stamp_ns
+        self._past.append((now_s, self._current))
+        while self._past and now_s - self._past[0][0] > self.settings.memory_s:
+            self._past.popleft()
+
+    def points(self, pose: Pose, now_s: float) -> np.ndarray:
+        """Obstacle points in the current ``base_link``: the newest image's, and remembered ones
+        out of its view (younger than ``memory_s``)."""
+        current = _from_frame(self._current, pose)
+        old = [xy for t, xy in list(self._past)[:-1] if now_s - t <= self.settings.memory_s]
+        if not old:
+            return current
+        remembered = _from_frame(np.concatenate(old), pose)
+        bearing = np.arctan2(remembered[:, 1] - self.mount.left_m, remembered[:, 0] - self.mount.forward_m)
+        outside = np.abs(bearing) > self.half_fov
+        return np.concatenate((current, remembered[outside]))

@@ -1,0 +1,163 @@
+"""Obstacle safety from depth, as pure cores on scripted depth images (no processes, no bus)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from services.motion.core import MotionCore, MotionSettings
+from services.motion.obstacles import ObstacleMemory, ObstacleSettings, Pose, TargetBody, obstacle_cloud
+from services.motion.safety import ObstacleLimiter, SafetySettings, free_distance
+from shared.geometry import CameraMount, PlanarPoint, base_to_camera, kinect_intrinsics, project
+from shared.schemas import Box, RGBDFrame, TargetTrack
+
+K = kinect_intrinsics()
+MOUNT = CameraMount()
+OBST = ObstacleSettings()
+SAFE = SafetySettings()
+
+
+def _rays() -> tuple[np.ndarray, np.ndarray]:
+    """Camera origin and per-pixel ray directions (optical depth 1) in base_link."""
+    v, u = np.mgrid[0:K.height, 0:K.width]
+    optical = np.stack(((u - K.cx) / K.fx, (v - K.cy) / K.fy, np.ones(u.shape)), axis=-1)
+    return MOUNT.translation(), optical @ MOUNT.rotation().T
+
+
+def column(x0: float, y: tuple[float, float], top: float = 1.8) -> np.ndarray:
+    """Optical depth (m, inf where missed) of an upright panel facing the robot at x = x0."""
+    origin, d = _rays()
+    with np.errstate(divide="ignore", invalid="ignore"):
+        s = (x0 - origin[0]) / d[..., 0]
+        py, pz = origin[1] + s * d[..., 1], origin[2] + s * d[..., 2]
+    hit = (s > 0) & (py >= y[0]) & (py <= y[1]) & (pz >= 0) & (pz <= top)
+    return np.where(hit, s, np.inf)
+
+
+def floor() -> np.ndarray:
+    origin, d = _rays()
+    with np.errstate(divide="ignore", invalid="ignore"):
+        s = -origin[2] / d[..., 2]
+    return np.where(s > 0, s, np.inf)
+
+
+def depth_image(*layers: np.ndarray) -> np.ndarray:
+    z = np.minimum.reduce(layers)
+    return np.where(np.isfinite(z) & (z < 10), np.round(z * 1000), 0).astype(np.uint16)
+
+
+def her_box(x: float, y: float) -> Box:
+    corners = base_to_camera(np.array([[x, y - 0.25, 0.2], [x, y + 0.25, 1.7]]), MOUNT)
+    uv = project(corners, K)
+    (u0, v0), (u1, v1) = uv.min(axis=0), uv.max(axis=0)
+    return Box(x=float(u0), y=float(v0), w=float(u1 - u0), h=float(v1 - v0))
+
+
+def test_a_man_ahead_becomes_points_where_he_stands_and_the_floor_none() -> None:
+    cloud = obstacle_cloud(depth_image(column(1.2, (0.1, 0.5)), floor()), 7, K, MOUNT, OBST)
+    assert cloud.stamp_ns == 7 and len(cloud.xy) > 3
+    assert cloud.xy[:, 0].min() == pytest.approx(1.2, abs=0.05)
+    assert cloud.xy[:, 1].min() >= 0.05 and cloud.xy[:, 1].max() <= 0.55
+    assert len(obstacle_cloud(depth_image(floor()), 0, K, MOUNT, OBST).xy) == 0
+
+
+def test_her_own_body_is_no_obstacle_but_a_man_beside_her_is() -> None:
+    depth = depth_image(column(2.0, (-0.25, 0.25)), column(1.5, (0.6, 1.0)), floor())
+    body = TargetBody(her_box(2.0, 0.0), depth_m=1.9, position=PlanarPoint(2.1, 0.0))
+    cloud = obstacle_cloud(depth, 0, K, MOUNT, OBST, body)
+    assert len(cloud.xy) > 3 and (cloud.xy[:, 1] > 0.5).all()          # only him
+    assert (obstacle_cloud(depth, 0, K, MOUNT, OBST).xy[:, 1] < 0.3).any()   # without the exclusion: her too
+
+
+def test_free_distance_along_straight_and_curved_paths() -> None:
+    ahead = np.array([[1.0, 0.0]])
+    assert free_distance(ahead, 1.0, 0.0, SAFE) == pytest.approx(1.0 - 0.25 - 0.4)
+    assert free_distance(np.array([[1.0, 0.45]]), 1.0, 0.0, SAFE) == SAFE.horizon_m   # beside the path
+    assert free_distance(ahead, 0.5, 1.0, SAFE) == SAFE.horizon_m                    # the arc turns away
+    on_arc = np.array([[0.5, 0.5]])                    # a quarter circle of radius 0.5 m ends there
+    assert free_distance(on_arc, 0.5, 1.0, SAFE) == pytest.approx(0.5 * math.pi / 2 - 0.25 - 0.4, abs=1e-6)
+    assert free_distance(ahead, -0.2, 0.0, SAFE) == SAFE.horizon_m                   # reversing
+
+
+def test_driving_at_a_wall_at_full_speed_stops_at_least_the_stop_distance_short() -> None:
+    """A base that brakes at 1 m/s^2 and answers a command one step late."""
+    limiter, dt = ObstacleLimiter(SAFE), 1.0 / 30.0
+    wall_x, x, speed, pending = 4.0, 0.0, 0.0, 0.0
+    for _ in range(300):
+        points = np.array([[wall_x - x, y] for y in np.linspace(-1, 1, 41)])
+        out = limiter.limit(1.2, 0.0, points, PlanarPoint(10.0 - x, 3.0))
+        speed += max(-1.0 * dt, min(1.0 * dt, pending - speed))
+        pending = out.linear
+        x += speed * dt
+    assert speed == pytest.approx(0.0, abs=1e-6)
+    assert wall_x - x - SAFE.robot_radius_m >= SAFE.stop_distance_m - 0.02
+    assert wall_x - x - SAFE.robot_radius_m <= SAFE.stop_distance_m + 0.15
+
+
+def test_a_man_between_robot_and_target_makes_it_turn_in_place_then_drive_round_him() -> None:
+    limiter = ObstacleLimiter(SAFE)
+    man = np.array([[1.5, y] for y in np.linspace(-0.2, 0.2, 9)])
+    her = PlanarPoint(3.0, 0.0)
+    out = limiter.limit(1.0, 0.0, man, her)
+    assert out.action == "detour" and out.linear == 0.0 and out.angular != 0.0
+    heading = limiter.detour_heading(man, her.bearing, 1.0)
+    assert heading is not None and 0.0 < abs(heading) <= SAFE.max_detour_rad
+    # turned towards the detour heading, it drives along it
+    c, s = math.cos(heading), math.sin(heading)
+    turned = np.column_stack((c * man[:, 0] + s * man[:, 1], -s * man[:, 0] + c * man[:, 1]))
+    her_now = PlanarPoint(3.0 * math.cos(-heading), 3.0 * math.sin(-heading))
+    out = limiter.limit(1.0, 0.0, turned, her_now)
+    assert out.linear > 0.0 and out.action in ("detour", "clear")
+    # close to her, a blocked path is no reason to wander off: it just stops
+    out = limiter.limit(1.0, 0.0, man - [0.9, 0.0], PlanarPoint(1.4, 0.0))
+    assert out.linear == 0.0 and out.angular == 0.0 and out.action == "blocked"
+
+
+def test_a_wall_of_obstacles_leaves_no_detour_and_the_base_stands() -> None:
+    wall = np.array([[0.9, y] for y in np.linspace(-2, 2, 81)])
+    out = ObstacleLimiter(SAFE).limit(1.0, 0.3, wall, PlanarPoint(3.0, 0.0))
+    assert 0.0 < out.linear < 0.7 and out.angular == 0.3 and out.action == "slowed"   # braking for it
+    out = ObstacleLimiter(SAFE).limit(1.0, 0.3, wall - [0.3, 0.0], PlanarPoint(3.0, 0.0))
+    assert out.linear == 0.0 and out.action == "blocked"
+
+
+def test_memory_keeps_what_left_the_view_and_forgets_what_left_the_image() -> None:
+    memory = ObstacleMemory(OBST, K, MOUNT)
+    cloud = obstacle_cloud(depth_image(column(1.0, (0.3, 0.6))), 0, K, MOUNT, OBST)
+    empty = obstacle_cloud(depth_image(floor()), 1, K, MOUNT, OBST)
+    memory.add(cloud, Pose(), 0.0)
+    assert len(memory.points(Pose(), 0.1)) == len(cloud.xy)
+    turned = Pose(yaw=-1.2)                             # he is now far to the left, out of view
+    memory.add(empty, turned, 0.2)
+    remembered = memory.points(turned, 0.2)
+    assert len(remembered) == len(cloud.xy) and (remembered[:, 1] > 0.5).all()
+    assert len(memory.points(turned, OBST.memory_s + 0.01)) == 0      # too old
+    memory.add(obstacle_cloud(depth_image(column(1.0, (-0.1, 0.2))), 2, K, MOUNT, OBST), Pose(), 0.3)
+    memory.add(empty, Pose(), 0.4)
+    assert len(memory.points(Pose(), OBST.memory_s + 0.05)) == 0   # in view and gone from the image: gone
+
+
+def _track(box: Box, depth: float, seq: int) -> TargetTrack:
+    return TargetTrack(stamp_ns=seq * 33_000_000, seq=seq, frame_seq=seq, track_id=1, box=box, center=box.center,
+                       depth_m=depth, psr=20.0, psr_aver=20.0, pl=0, learned=True, latency_ms=5.0)
+
+
+def test_the_motion_core_stops_short_of_a_man_in_front_of_her_and_ignores_her() -> None:
+    core = MotionCore(MotionSettings())
+    her_only = depth_image(column(2.6, (-0.25, 0.25)), floor())
+    blocked = depth_image(column(2.6, (-0.25, 0.25)), column(0.9, (-0.3, 0.3)), floor())
+    box = her_box(2.6, 0.0)
+    speeds = {}
+    for name, depth in (("her only", her_only), ("man in front", blocked)):
+        core = MotionCore(MotionSettings())
+        for i in range(40):
+            t = i / 30.0
+            core.on_frame(RGBDFrame(stamp_ns=i, seq=i, intrinsics=K, rgb=np.zeros((K.height, K.width, 3), np.uint8),
+                                    depth=depth))
+            core.on_track(_track(box, 2.5, i), t)
+            out = core.command(t)
+        speeds[name] = (out.linear, out.reason)
+    assert speeds["her only"][0] > 0.3                         # her body does not stop the robot
+    assert speeds["man in front"][0] == 0.0 and speeds["man in front"][1] == "limit"
