@@ -29,7 +29,7 @@ from typing import IO, Literal
 from pydantic import BaseModel, ConfigDict, Field
 
 from deploy.demo_output import ScenarioOutcome, disk_use, progress_line, restarted_services, summary_lines
-from services.sim.scenarios import SCENARIOS, get_scenario
+from services.sim.scenarios import ALL_SCENARIOS, SCENARIOS, get_scenario
 from shared.settings import free_tcp_port
 
 LOG = logging.getLogger("demo")
@@ -137,8 +137,8 @@ def build_reports(settings: DemoSettings, recordings: list[Path]) -> tuple[int, 
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="./run demo", description=__doc__.splitlines()[0])
-    parser.add_argument("--scenario", action="append", choices=sorted(SCENARIOS), dest="scenarios",
-                        help="scenario to run (repeatable; default: all five)")
+    parser.add_argument("--scenario", action="append", choices=sorted(ALL_SCENARIOS), dest="scenarios",
+                        help="scenario to run (repeatable; default: the paper's five)")
     parser.add_argument("--report", type=Path, default=Path("reports"), help="report folder")
     parser.add_argument("--seed", type=int, default=1, help="simulator seed (default 1)")
     parser.add_argument("--port", type=int, default=None, help="router port (default: a free one)")

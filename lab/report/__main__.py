@@ -55,10 +55,10 @@ def scenario_outline(name: str) -> MapOutline | None:
     """The map of simulator scenario ``name`` (None for other names or without the simulator)."""
     try:
         from services.pose.mapfile import load_outline
-        from services.sim.scenarios import SCENARIOS
+        from services.sim.scenarios import ALL_SCENARIOS
     except ImportError:
         return None
-    scenario = SCENARIOS.get(name)
+    scenario = ALL_SCENARIOS.get(name)
     return None if scenario is None else load_outline(scenario.map_name)
 
 

@@ -16,8 +16,11 @@ Control law (see docs/following.md):
   robot turns before it drives;
 * ``w = k_ang * b + turn_feedforward`` (the P term zeroed inside the heading dead band): the
   person's bearing rate, fed forward while it carries her towards the image edge;
-* a stopping-distance cap ``v*reaction + v^2 / (2*decel) <= d - min_distance``: if the person stops
-  dead, a base braking at ``decel`` after ``reaction`` s still halts ``min_distance`` short of them;
+* two stopping-distance caps, ``v*reaction + v^2 / (2*decel) <= gap``: with
+  ``gap = d - min_distance + u^2 / (2*person_stop_decel)`` (``u`` her estimated speed away from
+  the robot) a base braking at ``decel`` after ``reaction`` s halts ``min_distance`` short of her
+  when she stops the way walking people do; with ``gap = d - contact_distance`` it does not touch
+  her even if she stops dead, in no time;
 * speed limits, then acceleration limits (``accel`` when speeding up, ``decel`` when slowing
   while following, ``brake`` when stopping).
 
@@ -86,7 +89,16 @@ class ControllerSettings(BaseModel):
                     "+ a frame to see it + a base tick; add the camera's own latency on a real robot, s")
     min_distance_m: float = Field(
         default=0.7, gt=0.0,
-        description="forward speed is capped so that braking at linear_decel stops this far from the person, m")
+        description="forward speed is capped so that braking at linear_decel stops this far from the person "
+                    "when she stops at person_stop_decel, m")
+    person_stop_decel_mps2: float = Field(
+        default=2.5, gt=0.0,
+        description="how hard a walking person is assumed to stop (one step from 1.2 m/s: ~2.5 m/s^2); her "
+                    "braking distance at her estimated speed is credited to the min_distance cap, m/s^2")
+    contact_distance_m: float = Field(
+        default=0.55, gt=0.0,
+        description="forward speed is capped so that braking at linear_decel stops this far from the person "
+                    "(centre to body axis; 0.5 m is touching in the simulator) even if she stops dead, m")
     angular_accel_rps2: float = Field(
         default=4.0, gt=0.0, description="turn-rate change limit while following, rad/s^2")
     brake_decel_mps2: float = Field(default=10.0, gt=0.0, description="slowing-down limit when stopping, m/s^2")
@@ -209,7 +221,11 @@ class FollowController:
             * max(0.0, math.cos(position.bearing))
         if error == 0.0 and abs(feedforward) < s.distance_dead_band_m:
             linear = 0.0
-        stopping_cap = braking_speed(position.distance - s.min_distance_m, s.linear_decel_mps2, s.reaction_time_s)
+        away = max(0.0, self._person.radial_speed)
+        comfort_gap = position.distance - s.min_distance_m + away * away / (2.0 * s.person_stop_decel_mps2)
+        stopping_cap = min(braking_speed(comfort_gap, s.linear_decel_mps2, s.reaction_time_s),
+                           braking_speed(position.distance - s.contact_distance_m, s.linear_decel_mps2,
+                                         s.reaction_time_s))
         linear = min(linear, stopping_cap)
         raw_angular = s.angular_gain * bearing + self.turn_feedforward(position.bearing)
         clipped_linear = _clip(linear, -s.max_reverse_mps, s.max_linear_mps)

@@ -15,11 +15,13 @@ the target's body (``services.motion.obstacles``); every command then passes the
 from __future__ import annotations
 
 import logging
+import time
+from collections.abc import Callable
 
 from pydantic import BaseModel, ConfigDict, Field
 
 from services.motion.controller import ControllerSettings, ControlOutput, FollowController, Observation
-from services.motion.obstacles import Cloud, ObstacleMemory, ObstacleSettings, Pose, TargetBody, obstacle_cloud
+from services.motion.obstacles import ObstacleMemory, ObstacleSettings, Pose, TargetBody, obstacle_cloud
 from services.motion.safety import ObstacleLimiter, SafetySettings
 from shared.freshness import CaptureClock, FreshnessSettings
 from shared.geometry import CameraMount, PlanarPoint, kinect_intrinsics, target_in_base
@@ -54,15 +56,17 @@ class MotionSettings(BaseModel):
 class MotionCore:
     """Feeds tracker results to the controller; the adapter calls :meth:`command` on a clock."""
 
-    def __init__(self, settings: MotionSettings) -> None:
+    def __init__(self, settings: MotionSettings, clock: Callable[[], float] = time.monotonic) -> None:
+        """``clock``: host monotonic seconds, the time base of :meth:`command` (the obstacle
+        memory ages what :meth:`on_frame` adds by it)."""
         self.settings = settings
+        self._clock = clock
         self.controller = FollowController(settings.controller)
         self.rejected_tracks = 0
         self.clock = CaptureClock(FreshnessSettings(max_age_s=settings.controller.stale_after_s))
         self.limiter = ObstacleLimiter(settings.safety)
         self.memory = ObstacleMemory(settings.obstacles, settings.intrinsics, settings.mount)
         self._body: TargetBody | None = None      # written by on_track, read by on_frame (another thread)
-        self._cloud: Cloud | None = None          # written by on_frame, read by command
         self._pose = Pose()                       # dead-reckoned from the commands sent (obstacle memory)
         self._sent = (0.0, 0.0)
         self._last_command_s: float | None = None
@@ -103,17 +107,15 @@ class MotionCore:
         """Obstacles of a depth frame, without her body as the newest track shows it."""
         if frame.depth is None or not self.settings.safety.enabled:
             return
-        self._cloud = obstacle_cloud(frame.depth, frame.stamp_ns, frame.intrinsics, self.settings.mount,
-                                     self.settings.obstacles, self._body)
+        cloud = obstacle_cloud(frame.depth, frame.stamp_ns, frame.intrinsics, self.settings.mount,
+                               self.settings.obstacles, self._body)
+        self.memory.add(cloud, self._pose, self._clock())
 
     def command(self, now_s: float) -> ControlOutput:
         out = self.controller.step(now_s)
         dt = 0.0 if self._last_command_s is None else min(max(now_s - self._last_command_s, 0.0), 0.2)
         self._last_command_s = now_s
         self._pose = self._pose.moved(*self._sent, dt)
-        cloud = self._cloud
-        if cloud is not None and cloud.stamp_ns != self.memory.newest_stamp_ns:
-            self.memory.add(cloud, self._pose, now_s)
         if self.memory.newest_stamp_ns is not None and out.linear > 0.0:
             limited = self.limiter.limit(out.linear, out.angular, self.memory.points(self._pose, now_s),
                                          self._target)

@@ -19,7 +19,6 @@ it, the current image is the truth: a person who walked away is gone from it).
 from __future__ import annotations
 
 import math
-from collections import deque
 from dataclasses import dataclass
 
 import numpy as np
@@ -43,7 +42,10 @@ class ObstacleSettings(BaseModel):
         default=0.45, ge=0.0, description="points this close to her floor position are her body, m")
     target_depth_band_m: float = Field(
         default=0.5, ge=0.0, description="points inside her box within this of her depth are her body, m")
-    memory_s: float = Field(default=1.5, ge=0.0, description="points out of view are remembered this long, s")
+    memory_s: float = Field(
+        default=5.0, ge=0.0,
+        description="points out of view are remembered this long (a man passed 2-3 s before the robot "
+                    "turns towards him), s")
 
 
 @dataclass(frozen=True)
@@ -109,9 +111,7 @@ def obstacle_cloud(depth: np.ndarray, stamp_ns: int, intrinsics: CameraIntrinsic
         x, y = x[away], y[away]
     if not len(x):
         return Cloud(stamp_ns, np.empty((0, 2)))
-    ix = np.floor(x / s.cell_m).astype(np.int64)
-    iy = np.floor(y / s.cell_m).astype(np.int64)
-    cells = np.unique((ix << 32) + (iy & 0xFFFFFFFF))
+    cells = np.unique(_cell_keys(np.column_stack((x, y)), s.cell_m))
     cx, cy = cells >> 32, (cells & 0xFFFFFFFF).astype(np.int64)
     cy = np.where(cy >= 1 << 31, cy - (1 << 32), cy)
     return Cloud(stamp_ns, (np.column_stack((cx, cy)).astype(np.float64) + 0.5) * s.cell_m)
@@ -143,31 +143,49 @@ def _from_frame(xy: np.ndarray, pose: Pose) -> np.ndarray:
 
 
 class ObstacleMemory:
-    """The newest cloud, plus remembered points now outside the camera's horizontal field of view."""
+    """The newest cloud, plus remembered points now outside the camera's horizontal field of view.
+
+    Remembered points live in the dead-reckoned frame on a ``cell_m`` grid, one per cell with the
+    time it was last seen, so the memory stays small however long it is."""
 
     def __init__(self, settings: ObstacleSettings, intrinsics: CameraIntrinsics, mount: CameraMount) -> None:
         self.settings = settings
         self.half_fov = math.atan2(intrinsics.width / 2.0, intrinsics.fx)
         self.mount = mount
-        self._past: deque[tuple[float, np.ndarray]] = deque()
-        self._current: np.ndarray = np.empty((0, 2))
+        # (current image's points, cells, last seen, points, time of the current image): replaced
+        # as a whole, so a reader on another thread never sees half an update
+        self._state = (np.empty((0, 2)), np.empty(0, np.int64), np.empty(0), np.empty((0, 2)), -math.inf)
         self.newest_stamp_ns: int | None = None
 
     def add(self, cloud: Cloud, pose: Pose, now_s: float) -> None:
-        self._current = _to_frame(cloud.xy, pose)
+        _, old_cells, old_seen, old_xy, _ = self._state
+        xy = _to_frame(cloud.xy, pose)
+        cells = _cell_keys(xy, self.settings.cell_m)
+        keys = np.concatenate((old_cells, cells))
+        seen = np.concatenate((old_seen, np.full(len(cells), now_s)))
+        points = np.concatenate((old_xy, xy))
+        order = np.lexsort((seen, keys))            # by cell, the newest sighting last
+        last = np.ones(len(order), bool)
+        last[:-1] = keys[order][1:] != keys[order][:-1]
+        keep = order[last]
+        keep = keep[now_s - seen[keep] <= self.settings.memory_s]
+        self._state = (xy, keys[keep], seen[keep], points[keep], now_s)
         self.newest_stamp_ns = cloud.stamp_ns
-        self._past.append((now_s, self._current))
-        while self._past and now_s - self._past[0][0] > self.settings.memory_s:
-            self._past.popleft()
 
     def points(self, pose: Pose, now_s: float) -> np.ndarray:
         """Obstacle points in the current ``base_link``: the newest image's, and remembered ones
-        out of its view (younger than ``memory_s``)."""
-        current = _from_frame(self._current, pose)
-        old = [xy for t, xy in list(self._past)[:-1] if now_s - t <= self.settings.memory_s]
-        if not old:
+        out of its view (seen before it, within ``memory_s``)."""
+        newest, _, seen_s, xy, newest_s = self._state
+        current = _from_frame(newest, pose)
+        old = (seen_s < newest_s) & (now_s - seen_s <= self.settings.memory_s)
+        if not old.any():
             return current
-        remembered = _from_frame(np.concatenate(old), pose)
+        remembered = _from_frame(xy[old], pose)
         bearing = np.arctan2(remembered[:, 1] - self.mount.left_m, remembered[:, 0] - self.mount.forward_m)
-        outside = np.abs(bearing) > self.half_fov
-        return np.concatenate((current, remembered[outside]))
+        return np.concatenate((current, remembered[np.abs(bearing) > self.half_fov]))
+
+
+def _cell_keys(xy: np.ndarray, cell_m: float) -> np.ndarray:
+    ix = np.floor(xy[:, 0] / cell_m).astype(np.int64)
+    iy = np.floor(xy[:, 1] / cell_m).astype(np.int64)
+    return (ix << 32) + (iy & 0xFFFFFFFF)

@@ -103,6 +103,8 @@ class ObstacleLimiter:
         s = self.settings
         if not s.enabled or linear <= 0.0:
             return Limited(linear, angular, s.horizon_m, "clear")
+        reach = s.horizon_m + s.robot_radius_m + s.stop_distance_m + s.side_margin_m
+        points = points[np.abs(points).max(axis=1) < reach] if len(points) else points
         free = free_distance(points, linear, angular, s)
         cap = min(linear, braking_speed(free, s.decel_mps2, s.reaction_s) if free > 0 else 0.0)
         need = self._clear_run(target)

@@ -206,10 +206,81 @@ def _face_to_face() -> Scenario:
         follow_distance_m=1.2, follow_max_speed=1.2)
 
 
+def _stop(at: tuple[float, float], heading_deg: float, speed: float) -> list:
+    """Walking people stop within about a step: from ``speed``, the last 0.3 m at falling speed
+    (about 2.5 m/s^2 from 1.2 m/s) to a standstill at ``at``, heading ``heading_deg``."""
+    dx, dy = math.cos(math.radians(heading_deg)), math.sin(math.radians(heading_deg))
+    return [Walk(to=(at[0] - 0.3 * dx, at[1] - 0.3 * dy), speed=speed),
+            Walk(to=(at[0] - 0.12 * dx, at[1] - 0.12 * dy), speed=0.7 * speed),
+            Walk(to=(at[0] - 0.03 * dx, at[1] - 0.03 * dy), speed=0.4 * speed),
+            Walk(to=at, speed=0.15 * speed)]
+
+
+def _go(start: tuple[float, float], to: tuple[float, float], speed: float) -> list:
+    """Walking off from a standstill at ``start`` towards ``to``: the first 0.6 m at rising speed
+    (people reach their pace in a step or two), then ``speed``."""
+    dx, dy = to[0] - start[0], to[1] - start[1]
+    length = math.hypot(dx, dy)
+    ux, uy = dx / length, dy / length
+    return [Walk(to=(start[0] + 0.2 * ux, start[1] + 0.2 * uy), speed=0.4 * speed),
+            Walk(to=(start[0] + 0.6 * ux, start[1] + 0.6 * uy), speed=0.75 * speed), Walk(to=to, speed=speed)]
+
+
+def _lookalike_crossing() -> Scenario:
+    """Issue 19: a person in her clothes crosses ~0.7 m in front of the following robot, between it
+    and her (at ~6.5 s, seed 1, lockstep), her box's depth falls by less than the depth-jump limit."""
+    robot = (-0.5, -1.0, 0.0)
+    return Scenario(
+        name="lookalike_crossing", map_name="hall", duration_s=16.0, robot_start=robot,
+        description="The target walks east across the hall at 0.8 m/s; a person dressed like her crosses "
+                    "from the south about 0.7 m in front of the following robot, between it and her, "
+                    "and walks on north.",
+        people=(
+            _target((1.5, -1.0), robot, [Walk(to=(7.6, -1.0), speed=0.8), Turn(yaw_deg=180.0), Pause(seconds=2.0)]),
+            PersonSpec(person_id="lookalike", looks=LOOKALIKE, script=Script(
+                start=(4.4, -3.4), start_yaw_deg=90.0, actions=(
+                    WaitUntil(time_s=4.6), Walk(to=(4.4, 2.5), speed=1.2), Walk(to=(2.0, 3.3), speed=1.0)))),
+        ),
+        follow_distance_m=1.2, follow_max_speed=1.2, follow_pursuit=True)
+
+
+def _bystander_at_the_turn() -> Scenario:
+    """Issue 19: a man stands 0.65 m off her route inside the corner where she turns; a robot that
+    cuts the corner straight at her drives into him."""
+    robot = (-0.5, -1.0, 0.0)
+    return Scenario(
+        name="bystander_at_the_turn", map_name="hall", duration_s=18.0, robot_start=robot,
+        description="The target walks east across the hall at 0.9 m/s and turns left (north) at x = 5; a "
+                    "man stands still 0.65 m off her route inside the corner.",
+        people=(
+            _target((1.5, -1.0), robot, [Walk(to=(5.0, -1.0), speed=0.9), Walk(to=(5.0, 2.8), speed=0.9),
+                                         Turn(yaw_deg=-90.0), Pause(seconds=3.0)]),
+            PersonSpec(person_id="bystander", looks=PASSER_BY, script=Script(
+                start=(4.35, -0.35), start_yaw_deg=-150.0, actions=(Pause(seconds=30.0),))),
+        ),
+        follow_distance_m=1.2, follow_max_speed=1.2, follow_pursuit=True)
+
+
+def _corridor_walk() -> Scenario:
+    """Issue 19: walking pace, 1.0-1.3 m/s (the base: 1.2 m/s), with stops as walking people stop."""
+    robot = (-0.6, -1.0, 0.0)
+    return Scenario(
+        name="corridor_walk", map_name="hall", duration_s=22.0, robot_start=robot,
+        description="The target walks east along the hall at 1.0 m/s, stops, walks on at 1.15 m/s and then "
+                    "1.3 m/s (faster than the base), stops, turns north and walks on at 1.0 m/s, stops.",
+        people=(_target((1.4, -1.0), robot, [
+            *_go((1.4, -1.0), (3.3, -1.0), 1.0), *_stop((3.6, -1.0), 0.0, 1.0), Pause(seconds=1.5),
+            *_go((3.6, -1.0), (5.4, -1.0), 1.15), *_stop((8.0, -1.0), 0.0, 1.3), Pause(seconds=1.0), Turn(yaw_deg=90.0),
+            *_go((8.0, -1.0), (8.0, 1.7), 1.0), *_stop((8.0, 2.0), 90.0, 1.0), Turn(yaw_deg=-90.0),
+            Pause(seconds=3.0)]),),
+        follow_distance_m=1.2, follow_max_speed=1.2, follow_pursuit=True)
+
+
 SCENARIOS = {s.name: s for s in (_turn_and_fast(), _short_disappearance(), _long_disappearance(),
                                  _distractor(), _indoor_route())}
 """The paper's scenarios (``./run demo`` runs them all)."""
-EXTRA_SCENARIOS = {s.name: s for s in (_face_to_face(),)}
+EXTRA_SCENARIOS = {s.name: s for s in (_face_to_face(), _lookalike_crossing(), _bystander_at_the_turn(),
+                                       _corridor_walk())}
 """Scenarios for tests beyond the paper's, run only by name."""
 ALL_SCENARIOS = {**SCENARIOS, **EXTRA_SCENARIOS}
 

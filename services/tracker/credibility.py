@@ -28,6 +28,12 @@ background can keep the PSR from ever falling low, and the paper's rule (low PSR
 never fires (docs/credibility.md, finding 11). A jumped depth never becomes the reference while PL = 0.
 Nor does a low PSR at a steady depth stay deformation for ever: ``max_low_s`` after the last
 high-credibility frame, a low frame gives PL 1.
+
+Motion consistency (``services.tracker.credibility_motion``, issue 19): given a ``Sighting`` of
+the frame (bearing and depth of the box, the share of it a nearer surface covers), a sighting
+that a constant-velocity prediction of her bearing and depth cannot explain gives PL 1 at once,
+and a suspicious one (something nearer overlapping the box) is marked so the tracker does not
+learn it.
 """
 
 from __future__ import annotations
@@ -37,10 +43,11 @@ import math
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
+from services.tracker.credibility_motion import ConsistencySettings, MotionConsistency, Sighting
 from services.tracker.depth import INVALID_DEPTH, DepthSettings
 from shared.schemas import PersonLost
 
-__all__ = ["INVALID_DEPTH", "Assessment", "Credibility", "CredibilitySettings", "aver_weights",
+__all__ = ["INVALID_DEPTH", "Assessment", "Credibility", "CredibilitySettings", "Sighting", "aver_weights",
            "psr", "update_psr_aver"]
 
 
@@ -106,6 +113,9 @@ class CredibilitySettings(BaseModel):
     depth: DepthSettings = Field(
         default_factory=DepthSettings, description="how the target depth is read (range, region)"
     )
+    consistency: ConsistencySettings = Field(
+        default_factory=ConsistencySettings, description="her bearing and depth cannot jump (issue 19)"
+    )
 
     @model_validator(mode="after")
     def _thresholds_ordered(self) -> CredibilitySettings:
@@ -164,6 +174,8 @@ class Assessment(BaseModel):
     depth_suspect: bool = Field(description="depth invalid or jumped (always True without depth)")
     depth_jumped: bool = Field(description="a valid depth outside the walking allowance of the last credible one")
     previous_pl: PersonLost = Field(description="PL before this frame")
+    inconsistent: bool = Field(default=False, description="the sighting failed the motion-consistency test")
+    suspicious: bool = Field(default=False, description="a nearer surface overlaps the box: do not learn")
 
     @property
     def changed(self) -> bool:
@@ -175,10 +187,12 @@ class Credibility:
 
     def __init__(self, settings: CredibilitySettings) -> None:
         self.settings = settings
+        self.consistency = MotionConsistency(settings.consistency)
         self.reset()
 
     def reset(self) -> None:
         """Forget everything: a new (re-)initialisation starts a new warm-up in PL = 0."""
+        self.consistency.reset()
         self.pl: PersonLost = 0
         self.psr_aver = 0.0
         self.n_seen = 0
@@ -233,9 +247,15 @@ class Credibility:
         self._agreed_stamp_s = stamp_s
         self._jumped_since_ref = False
 
-    def update(self, psr_value: float, depth_m: float | None, stamp_s: float) -> Assessment:
-        """Fold in one frame: its PSR, target depth (m, -1 invalid, None no depth) and time (s)."""
+    def update(self, psr_value: float, depth_m: float | None, stamp_s: float,
+               sighting: Sighting | None = None) -> Assessment:
+        """Fold in one frame: its PSR, target depth (m, -1 invalid, None no depth) and time (s);
+        ``sighting``: where the box puts her, for the motion-consistency test (None: no test)."""
         s = self.settings
+        inconsistent = suspicious = False
+        if sighting is not None and s.consistency.enabled and self.pl == 0:
+            verdict = self.consistency.check(sighting, stamp_s)
+            inconsistent, suspicious = not verdict.consistent, verdict.suspicious
         previous = self.pl
         warming = self.n_seen < s.warmup_frames
         low = not warming and psr_value < self.psr_aver * s.w_min
@@ -260,11 +280,12 @@ class Credibility:
                 self._locked_stamp_s = stamp_s
             paper_rule = self._low_run >= s.k_low and (suspect or self._jumped_since_ref)
             unlocked = low and stamp_s - self._locked_stamp_s > s.max_low_s
-            if paper_rule or unlocked or self._jump_run >= s.k_jump:
+            if paper_rule or unlocked or self._jump_run >= s.k_jump or inconsistent:
                 self.pl = 1
+                self.consistency.reset()
                 self._lost_since_s = stamp_s
                 self._high_run = 0
-            elif not low and depth_m is not None and _valid(depth_m) and (warming or not suspect):
+            elif not low and not suspicious and depth_m is not None and _valid(depth_m) and (warming or not suspect):
                 self._set_reference(depth_m, stamp_s)
         else:
             may_recover = self.pl == 1 or s.recover_from_lost_on_psr
@@ -280,6 +301,7 @@ class Credibility:
         return Assessment(
             psr=psr_value, psr_aver=self.psr_aver, pl=self.pl, low=low, high=high,
             depth_suspect=suspect, depth_jumped=jumped, previous_pl=previous,
+            inconsistent=inconsistent, suspicious=suspicious,
         )
 
 

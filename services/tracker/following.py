@@ -22,8 +22,12 @@ from services.tracker.credibility import (
     CredibilitySettings,
     psr,
 )
+from services.tracker.credibility_motion import Sighting, bearing_of, foreground_share
 from services.tracker.depth import INVALID_DEPTH, target_depth
 from shared.schemas import Box, TargetTrack
+
+DEFAULT_TAN_HALF_FOV = 0.5543
+"""tan(29 deg): a 58-degree horizontal field of view when the caller gives no intrinsics."""
 
 BoxXYWH = tuple[float, float, float, float]
 
@@ -176,20 +180,33 @@ class Following:
             return None
         return target_depth(depth, box, depth_scale, self.settings.credibility.depth)
 
+    def _sighting(self, image: np.ndarray, box: BoxXYWH, depth: np.ndarray | None, depth_scale: float,
+                  depth_m: float | None, focal: tuple[float, float] | None) -> Sighting:
+        """Bearing and depth of the box, and the share of it something nearer covers."""
+        width = image.shape[1]
+        fx, cx = focal if focal is not None else (width / (2.0 * DEFAULT_TAN_HALF_FOV), (width - 1) / 2.0)
+        x, _, w, _ = box
+        gap = self.settings.credibility.consistency.foreground_gap_m
+        target = -1.0 if depth_m is None else depth_m
+        front = 0.0 if depth is None else foreground_share(depth, box, depth_scale, target, gap)
+        return Sighting(bearing_of(x + w / 2.0, cx, fx), target, front)
+
     def stop(self) -> None:
         self._tracker = None
 
     def step(self, image: np.ndarray, stamp_s: float, depth: np.ndarray | None = None,
-             depth_scale: float = 0.001) -> FrameVerdict:
-        """Track one frame: localise, judge credibility, learn if credible (or always if off)."""
+             depth_scale: float = 0.001, focal: tuple[float, float] | None = None) -> FrameVerdict:
+        """Track one frame: localise, judge credibility, learn if credible (or always if off).
+        ``focal``: the camera's (fx, cx) for her bearing (default: a 58-degree field of view)."""
         if self._tracker is None:
             raise NotInitialised("no target: call start() with a box first")
         # the size is only re-estimated while the target is credibly in view (see EcoTracker.track)
         result = self._tracker.track(image, estimate_scale=self.credibility.pl == 0)
         box = _floats(result.box)
         depth_m = self._depth(box, depth, depth_scale)
-        assessment = self.credibility.update(psr(result.response), depth_m, stamp_s)
-        credible = (assessment.pl == 0 and not assessment.depth_jumped
+        assessment = self.credibility.update(psr(result.response), depth_m, stamp_s,
+                                             self._sighting(image, box, depth, depth_scale, depth_m, focal))
+        credible = (assessment.pl == 0 and not assessment.depth_jumped and not assessment.suspicious
                     and (self.settings.learn_on_low_psr or not assessment.low))
         learn = credible or not self.settings.high_confidence_update
         if learn:

@@ -282,7 +282,7 @@ class TrackerService:
         self._idle_since, self._said_no_target = None, False
         if verdict is None:
             verdict = self.following.step(frame.rgb, frame.stamp_ns / 1e9, frame.depth,
-                                          frame.intrinsics.depth_scale)
+                                          frame.intrinsics.depth_scale, (frame.intrinsics.fx, frame.intrinsics.cx))
         if verdict.assessment.changed:
             log.info("frame %d: PL %d -> %d", frame.seq, verdict.assessment.previous_pl, verdict.assessment.pl)
             self.rt.set_state("running", f"tracking (track {verdict.track_id}), PL {verdict.assessment.pl}")

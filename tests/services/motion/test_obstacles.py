@@ -145,15 +145,15 @@ def _track(box: Box, depth: float, seq: int) -> TargetTrack:
 
 
 def test_the_motion_core_stops_short_of_a_man_in_front_of_her_and_ignores_her() -> None:
-    core = MotionCore(MotionSettings())
     her_only = depth_image(column(2.6, (-0.25, 0.25)), floor())
     blocked = depth_image(column(2.6, (-0.25, 0.25)), column(0.9, (-0.3, 0.3)), floor())
     box = her_box(2.6, 0.0)
     speeds = {}
     for name, depth in (("her only", her_only), ("man in front", blocked)):
-        core = MotionCore(MotionSettings())
+        now = [0.0]
+        core = MotionCore(MotionSettings(), clock=lambda now=now: now[0])
         for i in range(40):
-            t = i / 30.0
+            t = now[0] = i / 30.0
             core.on_frame(RGBDFrame(stamp_ns=i, seq=i, intrinsics=K, rgb=np.zeros((K.height, K.width, 3), np.uint8),
                                     depth=depth))
             core.on_track(_track(box, 2.5, i), t)

@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from services.tracker.credibility import CredibilitySettings
+from services.tracker.credibility_motion import ConsistencySettings
 from services.tracker.following import Following, FollowingSettings, NotInitialised
 from tests.services.tracker.fakes import TrackerFactory, exact_psr
 
@@ -123,9 +124,11 @@ def test_literal_rule_learns_on_low_frames_before_pl1_but_never_at_pl1() -> None
 
 def test_frames_whose_depth_jumped_are_not_learned_even_at_pl0() -> None:
     """Finding 7: the box on another surface at a high PSR (a look-alike behind the target) is
-    still PL 0 for k_jump - 1 frames; the model must not learn those."""
+    still PL 0 for k_jump - 1 frames; the model must not learn those. (The motion-consistency test,
+    off here, gives PL 1 at the first jump: test_credibility_motion.py.)"""
     near, far = np.full((120, 160), 2000, np.uint16), np.full((120, 160), 3500, np.uint16)
-    following = Following(FollowingSettings(credibility=CRED), TrackerFactory([10.0] * 10))
+    no_motion_test = CRED.model_copy(update={"consistency": ConsistencySettings(enabled=False)})
+    following = Following(FollowingSettings(credibility=no_motion_test), TrackerFactory([10.0] * 10))
     following.start(IMAGE, (40.0, 30.0, 20.0, 40.0), near)
     depths = [near] * 4 + [far] * 2 + [near] * 3
     verdicts = [following.step(IMAGE, 0.1 * i, d) for i, d in enumerate(depths)]

@@ -1,0 +1,108 @@
+"""The motion-consistency rule (issue 19) as a pure core, on scripted sightings."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from services.tracker.credibility import Credibility, CredibilitySettings
+from services.tracker.credibility_motion import (
+    ConsistencySettings,
+    MotionConsistency,
+    Sighting,
+    bearing_of,
+    foreground_share,
+)
+
+DT = 1.0 / 30.0
+SETTINGS = ConsistencySettings()
+
+
+def walk(bearing: callable, depth: callable, seconds: float, noise: float = 0.0, seed: int = 0) -> list[Sighting]:
+    rng = np.random.default_rng(seed)
+    return [Sighting(bearing(i * DT) + noise * 0.02 * rng.standard_normal(),
+                     depth(i * DT) + noise * 0.03 * rng.standard_normal()) for i in range(int(seconds / DT))]
+
+
+def verdicts(sightings: list[Sighting]) -> list[bool]:
+    filt = MotionConsistency(SETTINGS)
+    return [filt.check(s, i * DT).consistent for i, s in enumerate(sightings)]
+
+
+def test_walking_turning_and_stopping_people_are_consistent() -> None:
+    steady = walk(lambda t: 0.3 * math.sin(t), lambda t: 1.2 + 0.1 * math.sin(2 * t), 6.0, noise=1.0)
+    assert all(verdicts(steady))
+    # the robot starts turning at 4 rad/s^2 up to 2 rad/s while she walks off at 1.2 m/s
+    turning = walk(lambda t: -min(2.0 * t * t, 0.5 + 2.0 * (t - 0.5)) if t < 1.5 else -2.5,
+                   lambda t: 1.2 + 1.2 * t if t < 1.0 else 2.4, 2.0, noise=1.0, seed=1)
+    assert all(verdicts(turning))
+    # she stops dead from 1.2 m/s (depth rate -> 0 at once) while the robot brakes at 1 m/s^2
+    stop = walk(lambda t: 0.0, lambda t: 1.5 - 0.6 * (t - 1.0) ** 2 if t > 1.0 else 1.5, 2.0, noise=1.0, seed=2)
+    assert all(verdicts(stop))
+
+
+def test_a_depth_step_under_the_old_jump_limit_is_inconsistent_at_once() -> None:
+    """The look-alike crossing 0.7 m in front: the box's depth falls by 0.45 m in one frame."""
+    sightings = walk(lambda t: 0.0, lambda t: 1.2, 2.0, noise=1.0)
+    sightings[40] = Sighting(0.0, 0.75)
+    result = verdicts(sightings)
+    assert result[40] is False and all(result[:40])
+
+
+def test_a_box_jumping_sideways_onto_another_person_is_inconsistent() -> None:
+    sightings = walk(lambda t: 0.1, lambda t: 1.5, 2.0, noise=1.0)
+    sightings[30] = Sighting(0.1 + 0.25, 1.5)
+    assert verdicts(sightings)[30] is False
+
+
+def test_a_nearer_surface_over_the_box_is_suspicious() -> None:
+    depth = np.full((120, 160), 2000, np.uint16)
+    box = (40.0, 20.0, 40.0, 80.0)
+    assert foreground_share(depth, box, 0.001, 2.0, SETTINGS.foreground_gap_m) == 0.0
+    depth[20:100, 40:56] = 900                        # his shoulder covers 40 % of the box
+    share = foreground_share(depth, box, 0.001, 2.0, SETTINGS.foreground_gap_m)
+    assert 0.35 < share < 0.45
+    assert foreground_share(depth, box, 0.001, -1.0, SETTINGS.foreground_gap_m) == 0.0
+    filt = MotionConsistency(SETTINGS)
+    assert filt.check(Sighting(0.0, 2.0, share), 0.0).suspicious
+
+
+def test_bearing_is_left_positive() -> None:
+    assert bearing_of(100.0, 319.5, 575.0) > 0 > bearing_of(500.0, 319.5, 575.0)
+
+
+def test_an_inconsistent_sighting_gives_pl_1_at_once_whatever_the_psr() -> None:
+    cred = Credibility(CredibilitySettings())
+    pls = []
+    for i in range(60):
+        depth = 1.2 if i < 40 else 0.75              # under depth_jump_m (0.5) from 1.2
+        pls.append(cred.update(20.0, depth, i * DT, Sighting(0.0, depth)).pl)
+    assert pls[:40] == [0] * 40 and pls[40] == 1
+    # without the sighting (the old rules) the same depth stays PL 0
+    old = Credibility(CredibilitySettings())
+    assert all(old.update(20.0, 1.2 if i < 40 else 0.75, i * DT).pl == 0 for i in range(60))
+
+
+def test_a_suspicious_frame_does_not_become_the_depth_reference() -> None:
+    cred = Credibility(CredibilitySettings())
+    for i in range(20):
+        cred.update(20.0, 1.2, i * DT, Sighting(0.0, 1.2))
+    assessment = cred.update(20.0, 1.25, 20 * DT, Sighting(0.0, 1.25, foreground=0.5))
+    assert assessment.suspicious and assessment.pl == 0
+    assert cred.reference_depth_m == 1.2
+
+
+def test_the_tracker_learns_no_frame_with_someone_in_front_of_the_box() -> None:
+    from services.tracker.following import Following, FollowingSettings
+    from tests.services.tracker.test_following import IMAGE, TrackerFactory
+
+    clear = np.full((120, 160), 2000, np.uint16)
+    crossed = clear.copy()
+    crossed[30:70, 40:45] = 800                        # his arm over a quarter of the box (not its centre)
+    following = Following(FollowingSettings(), TrackerFactory([10.0] * 12))
+    following.start(IMAGE, (40.0, 30.0, 20.0, 40.0), clear)
+    frames = [clear] * 6 + [crossed] * 3 + [clear] * 3
+    verdicts = [following.step(IMAGE, 0.1 * i, d) for i, d in enumerate(frames)]
+    assert [v.learned for v in verdicts] == [True] * 6 + [False] * 3 + [True] * 3
+    assert all(v.assessment.pl == 0 for v in verdicts)
