@@ -42,6 +42,11 @@ class ObstacleSettings(BaseModel):
         default=0.45, ge=0.0, description="points this close to her floor position are her body, m")
     target_depth_band_m: float = Field(
         default=0.5, ge=0.0, description="points inside her box within this of her depth are her body, m")
+    static_after_s: float = Field(
+        default=0.8, ge=0.0,
+        description="only what stayed in one place this long is remembered out of view (a person walking "
+                    "past at 1.2 m/s occupies a cell ~0.55 s and leaves no trail), s")
+    static_cell_m: float = Field(default=0.25, gt=0.0, description="the grid on which 'in one place' is judged, m")
     memory_s: float = Field(
         default=5.0, ge=0.0,
         description="points out of view are remembered this long (a man passed 2-3 s before the robot "
@@ -146,7 +151,9 @@ class ObstacleMemory:
     """The newest cloud, plus remembered points now outside the camera's horizontal field of view.
 
     Remembered points live in the dead-reckoned frame on a ``cell_m`` grid, one per cell with the
-    time it was last seen, so the memory stays small however long it is."""
+    time it was last seen, so the memory stays small however long it is. Only points in a
+    ``static_cell_m`` square that has been occupied without a break for ``static_after_s`` are
+    remembered: a man standing by the route is, a person who crossed in front is not."""
 
     def __init__(self, settings: ObstacleSettings, intrinsics: CameraIntrinsics, mount: CameraMount) -> None:
         self.settings = settings
@@ -155,6 +162,7 @@ class ObstacleMemory:
         # (current image's points, cells, last seen, points, time of the current image): replaced
         # as a whole, so a reader on another thread never sees half an update
         self._state = (np.empty((0, 2)), np.empty(0, np.int64), np.empty(0), np.empty((0, 2)), -math.inf)
+        self._static = (np.empty(0, np.int64), np.empty(0), np.empty(0))   # coarse cell, first, last seen
         self.newest_stamp_ns: int | None = None
 
     def add(self, cloud: Cloud, pose: Pose, now_s: float) -> None:
@@ -169,8 +177,27 @@ class ObstacleMemory:
         last[:-1] = keys[order][1:] != keys[order][:-1]
         keep = order[last]
         keep = keep[now_s - seen[keep] <= self.settings.memory_s]
+        self._update_static(xy, now_s)
         self._state = (xy, keys[keep], seen[keep], points[keep], now_s)
         self.newest_stamp_ns = cloud.stamp_ns
+
+    def _update_static(self, xy: np.ndarray, now_s: float) -> None:
+        """Coarse cells occupied now keep their first-seen time if they were occupied a frame ago
+        (within 0.2 s), else start anew; cells not seen for ``memory_s`` are dropped."""
+        cells, first, last = self._static
+        now_cells = np.unique(_cell_keys(xy, self.settings.static_cell_m))
+        index = np.searchsorted(cells, now_cells)
+        known = (index < len(cells)) & (cells[np.minimum(index, max(len(cells) - 1, 0))] == now_cells) \
+            if len(cells) else np.zeros(len(now_cells), bool)
+        start = np.full(len(now_cells), now_s)
+        recent = known.copy()
+        recent[known] = now_s - last[index[known]] <= 0.2
+        start[recent] = first[index[recent]]
+        unseen = ~np.isin(cells, now_cells) & (now_s - last <= self.settings.memory_s)
+        merged = np.concatenate((cells[unseen], now_cells))
+        order = np.argsort(merged)
+        self._static = (merged[order], np.concatenate((first[unseen], start))[order],
+                        np.concatenate((last[unseen], np.full(len(now_cells), now_s)))[order])
 
     def points(self, pose: Pose, now_s: float) -> np.ndarray:
         """Obstacle points in the current ``base_link``: the newest image's, and remembered ones
@@ -178,6 +205,13 @@ class ObstacleMemory:
         newest, _, seen_s, xy, newest_s = self._state
         current = _from_frame(newest, pose)
         old = (seen_s < newest_s) & (now_s - seen_s <= self.settings.memory_s)
+        if old.any():
+            cells, first, last = self._static
+            coarse = _cell_keys(xy[old], self.settings.static_cell_m)
+            index = np.minimum(np.searchsorted(cells, coarse), max(len(cells) - 1, 0))
+            static = (cells[index] == coarse) & (last[index] - first[index] >= self.settings.static_after_s) \
+                if len(cells) else np.zeros(len(coarse), bool)
+            old[np.flatnonzero(old)[~static]] = False
         if not old.any():
             return current
         remembered = _from_frame(xy[old], pose)

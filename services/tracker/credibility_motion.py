@@ -12,7 +12,9 @@ moves her in its frame too).
 
 A second surface much nearer than the target covering part of the box (:func:`foreground_share`,
 e.g. a person passing in front) makes the sighting *suspicious*: the tracker does not learn it,
-and the gate tightens to ``suspicious_gate_sigma``.
+the gate tightens to ``suspicious_gate_sigma`` and the sighting is not folded into the filter
+(the prediction stays on her track while the box may be sliding onto him: a depth that falls over
+three frames, 0.13 m then 0.25 m, fails the test on the second).
 """
 
 from __future__ import annotations
@@ -35,7 +37,7 @@ class ConsistencySettings(BaseModel):
     depth_accel_mps2: float = Field(
         default=3.0, gt=0.0, description="process noise: depth acceleration (her stopping, the robot braking)")
     bearing_noise_rad: float = Field(default=0.02, gt=0.0, description="box-centre bearing noise, rad")
-    depth_noise_m: float = Field(default=0.05, gt=0.0, description="robust-depth noise, m")
+    depth_noise_m: float = Field(default=0.04, gt=0.0, description="robust-depth noise, m")
     gate_sigma: float = Field(default=5.0, gt=0.0, description="innovation beyond this many sigmas: inconsistent")
     suspicious_gate_sigma: float = Field(
         default=3.5, gt=0.0, description="the gate while something nearer overlaps the box")
@@ -139,7 +141,9 @@ class MotionConsistency:
             predicted, sigma = self._depth.predict(dt)
             depth_sigmas = abs(sighting.depth_m - predicted) / sigma
         consistent = self._seen < s.settle_frames or (bearing_sigmas <= gate and depth_sigmas <= gate)
-        if consistent:
+        if consistent and not (suspicious and self._seen >= s.settle_frames):
+            # a suspicious sighting is tested but not believed: the prediction stays on her
+            # track, so a box sliding onto someone in front drifts out of the gate frame by frame
             self._bearing.correct(sighting.bearing_rad)
             if has_depth:
                 if self._depth is None:

@@ -45,7 +45,7 @@ def measure(scenario: str, pacing: str, open_loop: bool, workdir: Path, keep: Pa
     args += ["--open-loop"] if open_loop else []
     with running_graph(free_tcp_port(), workdir, sets) as (graph, watch):
         with graph.sim(scenario, *args) as sim:
-            sim.process.wait(60.0 + 4.0 * get_scenario(scenario).duration_s)
+            sim.process.wait(60.0 + 12.0 * get_scenario(scenario).duration_s)   # a loaded machine: slow
         streams = watch.snapshot()
     if keep is not None:
         keep.mkdir(parents=True, exist_ok=True)

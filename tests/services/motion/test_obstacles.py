@@ -7,6 +7,7 @@ import math
 import numpy as np
 import pytest
 
+from services.motion.controller import braking_speed
 from services.motion.core import MotionCore, MotionSettings
 from services.motion.obstacles import ObstacleMemory, ObstacleSettings, Pose, TargetBody, obstacle_cloud
 from services.motion.safety import ObstacleLimiter, SafetySettings, free_distance
@@ -127,16 +128,27 @@ def test_memory_keeps_what_left_the_view_and_forgets_what_left_the_image() -> No
     memory = ObstacleMemory(OBST, K, MOUNT)
     cloud = obstacle_cloud(depth_image(column(1.0, (0.3, 0.6))), 0, K, MOUNT, OBST)
     empty = obstacle_cloud(depth_image(floor()), 1, K, MOUNT, OBST)
-    memory.add(cloud, Pose(), 0.0)
-    assert len(memory.points(Pose(), 0.1)) == len(cloud.xy)
+    for i in range(10):                                 # he stands there 0.9 s
+        memory.add(cloud, Pose(), 0.1 * i - 0.3)
+    assert len(memory.points(Pose(), 0.6)) == len(cloud.xy)
     turned = Pose(yaw=-1.2)                             # he is now far to the left, out of view
-    memory.add(empty, turned, 0.2)
-    remembered = memory.points(turned, 0.2)
+    memory.add(empty, turned, 0.7)
+    remembered = memory.points(turned, 0.7)
     assert len(remembered) == len(cloud.xy) and (remembered[:, 1] > 0.5).all()
-    assert len(memory.points(turned, OBST.memory_s + 0.01)) == 0      # too old
-    memory.add(obstacle_cloud(depth_image(column(1.0, (-0.1, 0.2))), 2, K, MOUNT, OBST), Pose(), 0.3)
-    memory.add(empty, Pose(), 0.4)
-    assert len(memory.points(Pose(), OBST.memory_s + 0.05)) == 0   # in view and gone from the image: gone
+    assert len(memory.points(turned, 0.6 + OBST.memory_s + 0.01)) == 0      # too old
+    for i in range(7):
+        memory.add(obstacle_cloud(depth_image(column(1.0, (-0.1, 0.2))), 2, K, MOUNT, OBST), Pose(), 1.0 + 0.1 * i)
+    memory.add(empty, Pose(), 1.7)
+    assert len(memory.points(Pose(), 0.6 + OBST.memory_s + 0.05)) == 0   # in view and gone from the image: gone
+
+
+def test_a_person_who_walked_past_leaves_no_trail_in_memory() -> None:
+    memory = ObstacleMemory(OBST, K, MOUNT)
+    for i in range(40):                                 # crossing 1 m ahead at 1.2 m/s, right to left
+        y = -1.6 + 1.2 * i / 30.0
+        memory.add(obstacle_cloud(depth_image(column(1.0, (y - 0.2, y + 0.2))), i, K, MOUNT, OBST), Pose(), i / 30)
+    memory.add(obstacle_cloud(depth_image(floor()), 99, K, MOUNT, OBST), Pose(yaw=-1.0), 1.4)
+    assert len(memory.points(Pose(yaw=-1.0), 1.4)) == 0
 
 
 def _track(box: Box, depth: float, seq: int) -> TargetTrack:
@@ -146,10 +158,11 @@ def _track(box: Box, depth: float, seq: int) -> TargetTrack:
 
 def test_the_motion_core_stops_short_of_a_man_in_front_of_her_and_ignores_her() -> None:
     her_only = depth_image(column(2.6, (-0.25, 0.25)), floor())
-    blocked = depth_image(column(2.6, (-0.25, 0.25)), column(0.9, (-0.3, 0.3)), floor())
+    slowed = depth_image(column(2.6, (-0.25, 0.25)), column(0.9, (-0.3, 0.3)), floor())
+    blocked = depth_image(column(2.6, (-0.25, 0.25)), column(0.6, (-0.3, 0.3)), floor())
     box = her_box(2.6, 0.0)
     speeds = {}
-    for name, depth in (("her only", her_only), ("man in front", blocked)):
+    for name, depth in (("her only", her_only), ("man at 0.9 m", slowed), ("man at 0.6 m", blocked)):
         now = [0.0]
         core = MotionCore(MotionSettings(), clock=lambda now=now: now[0])
         for i in range(40):
@@ -160,4 +173,6 @@ def test_the_motion_core_stops_short_of_a_man_in_front_of_her_and_ignores_her() 
             out = core.command(t)
         speeds[name] = (out.linear, out.reason)
     assert speeds["her only"][0] > 0.3                         # her body does not stop the robot
-    assert speeds["man in front"][0] == 0.0 and speeds["man in front"][1] == "limit"
+    # 0.25 m free before the stop distance: no faster than it can brake in that
+    assert 0.0 < speeds["man at 0.9 m"][0] <= braking_speed(0.25, 1.0, 0.15) and speeds["man at 0.9 m"][1] == "limit"
+    assert speeds["man at 0.6 m"] == (0.0, "limit")
