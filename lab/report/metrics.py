@@ -49,6 +49,8 @@ class MetricSettings(BaseModel):
     moving_eps: float = Field(default=1e-3, gt=0, description="|linear| or |angular| above this is commanding motion")
     person_radius_m: float = Field(default=0.75, gt=0, description="a tracked point this close to a person is on them")
     max_track_gap_s: float = Field(default=0.2, gt=0, description="a track counts for at most this long")
+    base_max_speed_mps: float = Field(
+        default=1.2, gt=0, description="the base's top speed: the distance goal applies while she is no faster")
     intrinsics: CameraIntrinsics = Field(default_factory=kinect_intrinsics, description="camera model")
     mount: CameraMount = Field(default_factory=CameraMount, description="camera mount")
 
@@ -71,6 +73,8 @@ class Metrics(BaseModel):
         description="|true robot-target distance - follow distance| while PL = 0")
     distance_error_p95_m: float | None
     distance_bias_m: float | None = Field(description="mean signed error (positive: lagging behind)")
+    distance_error_reachable_median_m: float | None = Field(
+        default=None, description="the median error while PL = 0 and she walks no faster than the base")
     target_in_view_share: float | None
     time_following_non_target_s: float = Field(
         description="sim s commanding motion with the box on a bystander's visible pixels (lab.report.judge; "
@@ -137,6 +141,19 @@ def track_subject(track: TargetTrack, truth: GroundTruth | None, settings: Metri
     return "target" if nearest.is_target else "other"
 
 
+def target_speeds(truth: Sequence[Received[GroundTruth]], window_s: float = 0.2) -> dict[int, float]:
+    """Her true speed (m/s) at each ground-truth stamp, over the ``window_s`` before it."""
+    points = sorted((r.msg.stamp_ns, p.x, p.y) for r in truth for p in r.msg.people if p.is_target)
+    speeds: dict[int, float] = {}
+    j = 0
+    for stamp, x, y in points:
+        while points[j][0] < stamp - window_s * 1e9:
+            j += 1
+        t0, x0, y0 = points[j]
+        speeds[stamp] = math.hypot(x - x0, y - y0) / ((stamp - t0) / 1e9) if stamp > t0 else 0.0
+    return speeds
+
+
 def visibility_events(truth: Sequence[Received[GroundTruth]], settings: MetricSettings) -> tuple[list[int], list[int]]:
     """Receive times (ns) of disappearances and returns.
 
@@ -188,6 +205,11 @@ def compute_metrics(truth: Sequence[Received[GroundTruth]], tracks: Sequence[Rec
                  if t.msg.pl == 0 and t.msg.stamp_ns in truth_at]
     errors = [d - settings.follow_distance_m for d in distances if d is not None]
     abs_errors = [abs(e) for e in errors]
+    speed = target_speeds(truth)
+    reachable = [abs(d - settings.follow_distance_m) for t in tracks
+                 if t.msg.pl == 0 and t.msg.stamp_ns in truth_at
+                 and speed.get(t.msg.stamp_ns, math.inf) <= settings.base_max_speed_mps + 1e-6
+                 and (d := true_distance(truth_at[t.msg.stamp_ns])) is not None]
 
     wrong = {"other": 0.0, "background": 0.0}
     for this, after in zip(tracks, list(tracks[1:]) + [None]):
@@ -243,6 +265,7 @@ def compute_metrics(truth: Sequence[Received[GroundTruth]], tracks: Sequence[Rec
         max_command_gap_s=max(gaps) if gaps else None,
         distance_error_median_m=_percentile(abs_errors, 50), distance_error_p95_m=_percentile(abs_errors, 95),
         distance_bias_m=float(np.mean(errors)) if errors else None,
+        distance_error_reachable_median_m=_percentile(reachable, 50),
         target_in_view_share=(sum(in_view(r.msg, settings) for r in truth) / len(truth)) if truth else None,
         time_following_non_target_s=wrong["other"], time_following_background_s=wrong["background"],
         stop_after_vanish_s=stops, follow_after_return_s=follows,

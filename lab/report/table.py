@@ -22,6 +22,8 @@ ROWS: list[tuple[str, Callable[[Metrics], str]]] = [
     ("frames / tracks / commands", lambda m: f"{m.frames} / {m.tracks} / {m.commands}"),
     ("command rate (max gap)", lambda m: f"{m.command_rate_hz:.1f} Hz ({_num(m.max_command_gap_s, ' s', 3)})"),
     ("distance error median (goal <= 0.2 m)", lambda m: _num(m.distance_error_median_m, " m")),
+    ("distance error median while she is no faster than the base (goal <= 0.2 m)",
+     lambda m: _num(m.distance_error_reachable_median_m, " m")),
     ("distance error p95", lambda m: _num(m.distance_error_p95_m, " m")),
     ("distance bias (+ = behind)", lambda m: _num(m.distance_bias_m, " m")),
     ("target in view", lambda m: "n/a" if m.target_in_view_share is None else f"{100 * m.target_in_view_share:.0f} %"),

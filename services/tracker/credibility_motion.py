@@ -37,14 +37,14 @@ class ConsistencySettings(BaseModel):
     depth_accel_mps2: float = Field(
         default=3.0, gt=0.0, description="process noise: depth acceleration (her stopping, the robot braking)")
     bearing_noise_rad: float = Field(default=0.02, gt=0.0, description="box-centre bearing noise, rad")
-    depth_noise_m: float = Field(default=0.04, gt=0.0, description="robust-depth noise, m")
+    depth_noise_m: float = Field(default=0.025, gt=0.0, description="robust-depth noise, m")
     gate_sigma: float = Field(default=5.0, gt=0.0, description="innovation beyond this many sigmas: inconsistent")
     suspicious_gate_sigma: float = Field(
         default=3.5, gt=0.0, description="the gate while something nearer overlaps the box")
     settle_frames: int = Field(default=5, ge=1, description="sightings folded in before the test applies")
     max_gap_s: float = Field(default=0.5, gt=0.0, description="sightings further apart restart the filter, s")
     foreground_gap_m: float = Field(
-        default=0.3, gt=0.0, description="pixels this much nearer than the target are a surface in front of her")
+        default=0.2, gt=0.0, description="pixels this much nearer than the target are a surface in front of her")
     foreground_share: float = Field(
         default=0.15, gt=0.0, le=1.0, description="a surface in front covering this share of the box: suspicious")
 

@@ -72,6 +72,7 @@ def measure(scenario: str, pacing: str, open_loop: bool, workdir: Path, keep: Pa
     return (f"| {scenario}{' (open loop)' if open_loop else ''} | {seed} | {len(verdicts)} | "
             f"{stops} | {reacquired} | {follows} | "
             f"{_fmt(metrics.distance_error_median_m)} / {_fmt(metrics.distance_error_p95_m)} | "
+            f"{_fmt(metrics.distance_error_reachable_median_m)} | "
             f"{_fmt(metrics.latency_median_ms, digits=0)} / {_fmt(metrics.latency_p99_ms, digits=0)} | "
             f"{_fmt(following_non_target(streams).seconds)} | {seen} | "
             f"{verdict.collisions} / {_fmt(verdict.contact_s)} | {_fmt(verdict.min_clearance_m)} | "
@@ -81,11 +82,12 @@ def measure(scenario: str, pacing: str, open_loop: bool, workdir: Path, keep: Pa
 
 HEADER = ("| scenario | seed | disappearances | stop after vanishing, s | Reacquired after the face is back, s | "
           "following again after the face is back, s | "
-          "distance error median / p95 (PL = 0), m | frame-to-command latency median / p99, ms | "
+          "distance error median / p95 (PL = 0), m | median while she is no faster than the base, m | "
+          "frame-to-command latency median / p99, ms | "
           "following a non-target, s | frames with the others in view | collisions / contact, s | "
           "closest to an obstacle or bystander, m | longest standing while she is in view, s | "
           "longest out of view, s | FollowBench success | in her personal zone, s |"
-          "\n|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
+          "\n|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -131,3 +131,21 @@ def test_a_command_counts_from_its_arrival_to_the_next_frame() -> None:
     commands = [(0.5, command(0, 0.3)), (0.9, command(0, 0.4)), (2.5, command(2, 0.0, "stopped-lost"))]
     frames = commands_in_effect(truths, commands)
     assert [None if f.command is None else f.command.linear for f in frames] == [0.4, 0.4, 0.0]
+
+
+def test_her_true_speed_decides_where_the_distance_goal_applies() -> None:
+    from lab.report.metrics import Received, compute_metrics, target_speeds
+
+    ids = id_map({0: (280, 360)})
+    truths, tracks = [], []
+    for i in range(90):   # 1.0 m/s for 1 s, then 1.5 m/s (faster than the base) for 2 s
+        x = 2.5 + (i / 30 if i < 30 else 1.0 + 1.5 * (i - 30) / 30)
+        g = truth(i, ids, target_x=x)
+        truths.append(Received(round(i * DT * 1e9), g))
+        tracks.append(Received(round(i * DT * 1e9) + 1, track(i, 320, depth=x - 0.2)))
+    speeds = target_speeds(truths)
+    assert math.isclose(speeds[truths[20].msg.stamp_ns], 1.0, rel_tol=1e-6)
+    assert math.isclose(speeds[truths[80].msg.stamp_ns], 1.5, rel_tol=1e-6)
+    metrics = compute_metrics(truths, tracks, [], [])
+    assert metrics.distance_error_reachable_median_m is not None
+    assert metrics.distance_error_reachable_median_m < metrics.distance_error_median_m

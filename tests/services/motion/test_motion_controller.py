@@ -274,3 +274,38 @@ def test_a_person_stopping_dead_is_believed_quickly() -> None:
     assert quick >= S.follow_distance_m - 0.2
     assert slow < quick - 0.1
     assert slow >= S.min_distance_m  # the stopping-distance cap holds either way
+
+
+def walk_then_stop(settings: ControllerSettings, speed: float, stop_decel: float | None) -> tuple[float, float]:
+    """1-D loop on a base limited to 1 m/s^2 (answering a step late): she walks away at ``speed``
+    for 8 s, then stops (``stop_decel`` m/s^2; None: dead, in no time). (Mean distance over the
+    last 3 s of walking, the closest the robot comes after.)"""
+    ctrl = FollowController(settings)
+    robot, base_v, pending, person, u, t = 0.0, 0.0, 0.0, settings.follow_distance_m, speed, 0.0
+    walking, closest = [], math.inf
+    while t < 16.0:
+        t += DT
+        if t >= 8.0:
+            u = 0.0 if stop_decel is None else max(0.0, u - stop_decel * DT)
+        person += u * DT
+        ctrl.observe(obs(t, person - robot))
+        base_v = base_response(base_v, pending, settings.linear_accel_mps2, settings.linear_decel_mps2, DT)
+        pending = ctrl.step(t).linear
+        robot += base_v * DT
+        if 5.0 <= t < 8.0:
+            walking.append(person - robot)
+        elif t >= 8.0:
+            closest = min(closest, person - robot)
+    return sum(walking) / len(walking), closest
+
+
+def test_walking_pace_is_held_within_the_band_and_a_dead_stop_never_touches_her() -> None:
+    """Issue 19: the old cap (min_distance only) trailed at 1.6 m at 1.2 m/s."""
+    for speed in (0.8, 1.0, 1.1):
+        held, closest = walk_then_stop(S, speed, None)
+        assert abs(held - S.follow_distance_m) <= 0.2, (speed, held)
+        assert closest >= S.contact_distance_m - 0.02, (speed, closest)           # dead stop: no contact
+        _, closest = walk_then_stop(S, speed, S.person_stop_decel_mps2)
+        assert closest >= S.min_distance_m - 0.05, (speed, closest)               # a walker's stop: comfort
+    old = S.model_copy(update={"person_stop_decel_mps2": 1e9, "contact_distance_m": S.min_distance_m})
+    assert walk_then_stop(old, 1.1, None)[0] - S.follow_distance_m > 0.2           # out of the band
