@@ -38,6 +38,10 @@ class ObstacleSettings(BaseModel):
     max_height_m: float = Field(default=1.8, gt=0.0, description="points higher than this pass over the robot, m")
     max_range_m: float = Field(default=4.0, gt=0.0, description="points farther than this are ignored, m")
     cell_m: float = Field(default=0.05, gt=0.0, description="one obstacle point per this square, m")
+    thickness_m: float = Field(
+        default=0.15, ge=0.0,
+        description="every point also stands for one this much further along its ray (the unseen far side "
+                    "of a body or pillar), m")
     target_radius_m: float = Field(
         default=0.45, ge=0.0, description="points this close to her floor position are her body, m")
     target_depth_band_m: float = Field(
@@ -116,6 +120,10 @@ def obstacle_cloud(depth: np.ndarray, stamp_ns: int, intrinsics: CameraIntrinsic
         x, y = x[away], y[away]
     if not len(x):
         return Cloud(stamp_ns, np.empty((0, 2)))
+    if s.thickness_m > 0:
+        rx, ry = x - rays.origin[0], y - rays.origin[1]
+        scale = s.thickness_m / np.maximum(np.hypot(rx, ry), 1e-6)
+        x, y = np.concatenate((x, x + rx * scale)), np.concatenate((y, y + ry * scale))
     cells = np.unique(_cell_keys(np.column_stack((x, y)), s.cell_m))
     cx, cy = cells >> 32, (cells & 0xFFFFFFFF).astype(np.int64)
     cy = np.where(cy >= 1 << 31, cy - (1 << 32), cy)

@@ -10,7 +10,7 @@ point lies in the swept band (``robot_radius_m + side_margin_m`` either side of 
 which the base, braking at ``decel_mps2`` after ``reaction_s``, stops within that distance
 (``services.motion.controller.braking_speed``): so it never comes closer than
 ``stop_distance_m`` (default 0.4 m, edge to obstacle) to anything in its path. Beside its path it
-passes at ``side_margin_m`` (a doorway is not an obstacle ahead).
+passes at ``side_margin_m`` (0.1 m: a doorway is not an obstacle ahead).
 
 When the straight path to her is blocked (something lies in it within ``detour_free_m``, or before
 her, while she is farther than ``clear_of_her_m``), the limiter looks for the heading nearest to
@@ -42,7 +42,9 @@ class SafetySettings(BaseModel):
     stop_distance_m: float = Field(
         default=0.4, ge=0.0, description="the base stops at least this far (edge to obstacle) short of anything, m")
     robot_radius_m: float = Field(default=0.25, gt=0.0, description="the base's radius (the simulated one's), m")
-    side_margin_m: float = Field(default=0.05, ge=0.0, description="clearance beside the path, m")
+    side_margin_m: float = Field(
+        default=0.1, ge=0.0,
+        description="clearance beside the path (a centred base passes a 1.2 m doorway with 0.25 m to spare), m")
     decel_mps2: float = Field(default=1.0, gt=0.0, description="the braking the base manages, m/s^2")
     reaction_s: float = Field(default=0.15, ge=0.0, description="command to braking, s")
     horizon_m: float = Field(default=3.0, gt=0.0, description="the path is checked this far ahead, m")

@@ -60,7 +60,8 @@ def test_a_man_ahead_becomes_points_where_he_stands_and_the_floor_none() -> None
     cloud = obstacle_cloud(depth_image(column(1.2, (0.1, 0.5)), floor()), 7, K, MOUNT, OBST)
     assert cloud.stamp_ns == 7 and len(cloud.xy) > 3
     assert cloud.xy[:, 0].min() == pytest.approx(1.2, abs=0.05)
-    assert cloud.xy[:, 1].min() >= 0.05 and cloud.xy[:, 1].max() <= 0.55
+    assert cloud.xy[:, 1].min() >= 0.05 and cloud.xy[:, 1].max() <= 0.6     # and 0.15 m of thickness behind
+    assert cloud.xy[:, 0].max() == pytest.approx(1.2 + 0.15, abs=0.06)
     assert len(obstacle_cloud(depth_image(floor()), 0, K, MOUNT, OBST).xy) == 0
 
 
