@@ -38,9 +38,11 @@ class ConsistencySettings(BaseModel):
         default=3.0, gt=0.0, description="process noise: depth acceleration (her stopping, the robot braking)")
     bearing_noise_rad: float = Field(default=0.02, gt=0.0, description="box-centre bearing noise, rad")
     depth_noise_m: float = Field(default=0.025, gt=0.0, description="robust-depth noise, m")
-    gate_sigma: float = Field(default=5.0, gt=0.0, description="innovation beyond this many sigmas: inconsistent")
+    gate_sigma: float = Field(
+        default=4.0, gt=0.0,
+        description="innovation beyond this many sigmas: inconsistent (on her, in the simulator: at most 1.8)")
     suspicious_gate_sigma: float = Field(
-        default=3.5, gt=0.0, description="the gate while something nearer overlaps the box")
+        default=3.0, gt=0.0, description="the gate while something nearer overlaps the box")
     settle_frames: int = Field(default=5, ge=1, description="sightings folded in before the test applies")
     max_gap_s: float = Field(default=0.5, gt=0.0, description="sightings further apart restart the filter, s")
     foreground_gap_m: float = Field(

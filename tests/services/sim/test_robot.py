@@ -127,8 +127,14 @@ def test_the_bumper_publishes_bumps_contact_time_and_what_it_touched() -> None:
     from tests.services.sim.sim_studio import LOW_RES
 
     sim = Simulation(get_scenario("short_disappearance"), 1, LOW_RES, closed_loop=True)
-    first = sim.step().contact
+    step = sim.step()
+    first = step.contact
     assert first.bumps == 0 and first.contact_s == 0.0 and first.touching == ()
+    ids, box = step.truth.visible_ids, step.truth.target_box
+    assert ids is not None and box is not None
+    assert (ids.columns * ids.step_px, ids.rows * ids.step_px) == (LOW_RES.camera.width, LOW_RES.camera.height)
+    assert ids.person_at(*box.center) == sim.target_index         # her visible pixels under her box centre
+    assert ids.person_at(1.0, 1.0) is None
     assert first.clearance_m is not None and first.target_clearance_m is not None
     sim.base.pose = Pose2D(0.0, 3.0, math.pi / 2)        # facing the north wall (y = 4), 1 m away
     contacts = []

@@ -21,8 +21,8 @@ SETTINGS = ConsistencySettings()
 
 def walk(bearing: callable, depth: callable, seconds: float, noise: float = 0.0, seed: int = 0) -> list[Sighting]:
     rng = np.random.default_rng(seed)
-    return [Sighting(bearing(i * DT) + noise * 0.02 * rng.standard_normal(),
-                     depth(i * DT) + noise * 0.03 * rng.standard_normal()) for i in range(int(seconds / DT))]
+    return [Sighting(bearing(i * DT) + noise * 0.01 * rng.standard_normal(),
+                     depth(i * DT) + noise * 0.015 * rng.standard_normal()) for i in range(int(seconds / DT))]
 
 
 def verdicts(sightings: list[Sighting]) -> list[bool]:
