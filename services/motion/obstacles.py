@@ -13,7 +13,8 @@ The camera sees only its field of view, and from 1.2 m high nothing low near the
 beside the robot is out of the image while it drives past him. :class:`ObstacleMemory` therefore
 keeps the points of the last ``memory_s`` in a frame dead-reckoned from the commands the base
 was given, and adds those that now lie *outside* the field of view to the current image's (inside
-it, the current image is the truth: a person who walked away is gone from it).
+it, the current image is the truth: a person who walked away is gone from it), and those nearer
+than the camera can measure (``near_range_m``).
 """
 
 from __future__ import annotations
@@ -51,6 +52,10 @@ class ObstacleSettings(BaseModel):
         description="only what stayed in one place this long is remembered out of view (a person walking "
                     "past at 1.2 m/s occupies a cell ~0.55 s and leaves no trail), s")
     static_cell_m: float = Field(default=0.25, gt=0.0, description="the grid on which 'in one place' is judged, m")
+    near_range_m: float = Field(
+        default=0.6, ge=0.0,
+        description="the depth camera measures nothing nearer than this (0.5 m and a margin): remembered "
+                    "points this close stay, in view or not, m")
     memory_s: float = Field(
         default=5.0, ge=0.0,
         description="points out of view are remembered this long (a man passed 2-3 s before the robot "
@@ -223,8 +228,9 @@ class ObstacleMemory:
         if not old.any():
             return current
         remembered = _from_frame(xy[old], pose)
-        bearing = np.arctan2(remembered[:, 1] - self.mount.left_m, remembered[:, 0] - self.mount.forward_m)
-        return np.concatenate((current, remembered[np.abs(bearing) > self.half_fov]))
+        dx, dy = remembered[:, 0] - self.mount.forward_m, remembered[:, 1] - self.mount.left_m
+        unseen = (np.abs(np.arctan2(dy, dx)) > self.half_fov) | (np.hypot(dx, dy) < self.settings.near_range_m)
+        return np.concatenate((current, remembered[unseen]))
 
 
 def _cell_keys(xy: np.ndarray, cell_m: float) -> np.ndarray:

@@ -143,6 +143,16 @@ def test_memory_keeps_what_left_the_view_and_forgets_what_left_the_image() -> No
     assert len(memory.points(Pose(), 0.6 + OBST.memory_s + 0.05)) == 0   # in view and gone from the image: gone
 
 
+def test_what_came_nearer_than_the_camera_measures_is_remembered_in_view() -> None:
+    memory = ObstacleMemory(OBST, K, MOUNT)
+    cloud = obstacle_cloud(depth_image(column(1.0, (-0.1, 0.1))), 0, K, MOUNT, OBST)
+    for i in range(10):
+        memory.add(cloud, Pose(), 0.1 * i)
+    memory.add(obstacle_cloud(depth_image(floor()), 1, K, MOUNT, OBST), Pose(x=0.55), 1.0)   # 0.45 m from him
+    near = memory.points(Pose(x=0.55), 1.0)
+    assert len(near) and near[:, 0].min() < 0.5
+
+
 def test_a_person_who_walked_past_leaves_no_trail_in_memory() -> None:
     memory = ObstacleMemory(OBST, K, MOUNT)
     for i in range(40):                                 # crossing 1 m ahead at 1.2 m/s, right to left
