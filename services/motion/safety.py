@@ -49,7 +49,7 @@ class SafetySettings(BaseModel):
     reaction_s: float = Field(default=0.15, ge=0.0, description="command to braking, s")
     horizon_m: float = Field(default=3.0, gt=0.0, description="the path is checked this far ahead, m")
     clear_of_her_m: float = Field(
-        default=1.6, gt=0.0, description="farther than this from her, a blocked path makes the base detour, m")
+        default=1.0, gt=0.0, description="farther than this from her, a blocked path makes the base detour, m")
     max_detour_rad: float = Field(default=0.45, ge=0.0, description="a detour heading at most this far off hers")
     detour_free_m: float = Field(default=1.0, gt=0.0, description="a detour heading's path is free this far, m")
     drive_within_rad: float = Field(default=0.15, gt=0.0, description="drive along the detour once this close")
