@@ -10,6 +10,7 @@ from shared.codec import MESSAGE_TYPES, DecodeError, decode, encode, peek_header
 from shared.schemas import (
     SCHEMA_VERSION,
     Ack,
+    BaseContact,
     Box,
     CameraIntrinsics,
     EnrolRequest,
@@ -24,6 +25,7 @@ from shared.schemas import (
     TargetPose,
     TargetTrack,
     VelocityCommand,
+    VisibleIds,
 )
 from tests.shared.payloads import assemble, tamper
 
@@ -55,7 +57,10 @@ SAMPLES = [
            rejected=0),
     GroundTruth(**COMMON, frame_seq=3, target_box=BOX, visible_fraction=0.5, target_distance_m=2.0,
                 people=(PersonState(person_id="a", x=1, y=2, yaw=0, is_target=True),),
-                robot=RobotPose(**COMMON, x=0, y=0, yaw=0, source="truth")),
+                robot=RobotPose(**COMMON, x=0, y=0, yaw=0, source="truth"),
+                visible_ids=VisibleIds(step_px=4, columns=3, rows=2, cells="..0.0.")),
+    BaseContact(**COMMON, bumps=2, contact_s=0.5, touching=("wall", "person:b"), clearance_m=0.0,
+                target_clearance_m=0.7),
 ]
 
 
