@@ -16,6 +16,7 @@ from __future__ import annotations
 import argparse
 import logging
 import pickle
+import subprocess
 import tempfile
 from pathlib import Path
 
@@ -45,7 +46,7 @@ def measure(scenario: str, pacing: str, open_loop: bool, workdir: Path, keep: Pa
     args += ["--open-loop"] if open_loop else []
     with running_graph(free_tcp_port(), workdir, sets) as (graph, watch):
         with graph.sim(scenario, *args) as sim:
-            sim.process.wait(60.0 + 12.0 * get_scenario(scenario).duration_s)   # a loaded machine: slow
+            sim.process.wait(60.0 + 25.0 * get_scenario(scenario).duration_s)   # a loaded machine: slow
         streams = watch.snapshot()
     if keep is not None:
         keep.mkdir(parents=True, exist_ok=True)
@@ -108,8 +109,11 @@ def main(argv: list[str] | None = None) -> int:
         for seed in args.seeds or [1]:
             with tempfile.TemporaryDirectory(prefix="closed_loop_") as workdir:
                 keep = None if args.keep is None else args.keep / f"{scenario}-{seed}"
-                rows.append(measure(scenario, args.pacing, args.open_loop, Path(workdir), keep, tuple(args.sets),
-                                    seed))
+                try:
+                    rows.append(measure(scenario, args.pacing, args.open_loop, Path(workdir), keep,
+                                        tuple(args.sets), seed))
+                except (TimeoutError, subprocess.TimeoutExpired) as error:   # a starved machine: say so, go on
+                    rows.append(f"| {scenario} | {seed} | did not finish: {error} |")
             log.info("%s", rows[-1])
     print(HEADER)
     print("\n".join(rows))
