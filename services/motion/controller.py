@@ -19,8 +19,9 @@ Control law (see docs/following.md):
 * two stopping-distance caps, ``v*reaction + v^2 / (2*decel) <= gap``: with
   ``gap = d - min_distance + u^2 / (2*person_stop_decel)`` (``u`` her estimated speed away from
   the robot) a base braking at ``decel`` after ``reaction`` s halts ``min_distance`` short of her
-  when she stops the way walking people do; with ``gap = d - contact_distance`` it does not touch
-  her even if she stops dead, in no time;
+  when she stops the way walking people do; with ``gap = d - margin`` it stops ``margin`` short
+  of her even if she stops dead, in no time (``margin``: ``min_distance`` while she walks away at
+  up to 1.0 m/s, falling to ``contact_distance`` at 1.2 m/s);
 * speed limits, then acceleration limits (``accel`` when speeding up, ``decel`` when slowing
   while following, ``brake`` when stopping).
 
@@ -98,7 +99,13 @@ class ControllerSettings(BaseModel):
     contact_distance_m: float = Field(
         default=0.55, gt=0.0,
         description="forward speed is capped so that braking at linear_decel stops this far from the person "
-                    "(centre to body axis; 0.5 m is touching in the simulator) even if she stops dead, m")
+                    "(centre to body axis; 0.5 m is touching in the simulator) even if she stops dead, while "
+                    "she walks away at contact_speeds_mps[1] or faster, m")
+    contact_speeds_mps: tuple[float, float] = Field(
+        default=(1.0, 1.2),
+        description="her speed away below which a dead stop must leave min_distance, and above which "
+                    "contact_distance (linear in between): slower walkers squat and stop dead, and the "
+                    "depth camera must still see them (indoor_route), m/s")
     angular_accel_rps2: float = Field(
         default=4.0, gt=0.0, description="turn-rate change limit while following, rad/s^2")
     brake_decel_mps2: float = Field(default=10.0, gt=0.0, description="slowing-down limit when stopping, m/s^2")
@@ -223,8 +230,11 @@ class FollowController:
             linear = 0.0
         away = max(0.0, self._person.radial_speed)
         comfort_gap = position.distance - s.min_distance_m + away * away / (2.0 * s.person_stop_decel_mps2)
+        slow, fast = s.contact_speeds_mps
+        share = _clip((away - slow) / max(fast - slow, 1e-9), 0.0, 1.0)
+        dead_stop_margin = s.min_distance_m + share * (s.contact_distance_m - s.min_distance_m)
         stopping_cap = min(braking_speed(comfort_gap, s.linear_decel_mps2, s.reaction_time_s),
-                           braking_speed(position.distance - s.contact_distance_m, s.linear_decel_mps2,
+                           braking_speed(position.distance - dead_stop_margin, s.linear_decel_mps2,
                                          s.reaction_time_s))
         linear = min(linear, stopping_cap)
         raw_angular = s.angular_gain * bearing + self.turn_feedforward(position.bearing)
