@@ -98,7 +98,8 @@ class MotionCore:
         position = self.position_of(track)
         if position is None and track.pl == 0:
             self.rejected_tracks += 1
-        self._body = TargetBody(track.box, track.depth_m, position) if track.depth_m > 0 else None
+        if track.depth_m > 0:   # without a depth (she squats, she is too close) her last body stays excluded
+            self._body = TargetBody(track.box, track.depth_m, position)
         self._target = position if track.pl == 0 else None
         self.controller.observe(Observation(track.stamp_ns, received_s, track.pl, track.track_id, position))
         return position
