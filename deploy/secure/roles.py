@@ -50,7 +50,7 @@ ROLES: tuple[Role, ...] = (
     Role("router", "the Zenoh router: holds the server certificate and the password dictionary; "
                    "no client credential", client=False),
     Role("camera", "an RGB-D camera or a dataset", puts=("frames", "ground_truth")),
-    Role("sim", "the simulator: camera, base and ground truth", puts=SENSORS,
+    Role("sim", "the simulator: camera, base and ground truth", puts=(*SENSORS, "contact"),
          reads=("cmd_vel", "tracks")),
     Role("replay", "a recording's sensor streams", puts=SENSORS, reads=("tracks",)),
     Role("tracker", "ECO-HC tracker", puts=("tracks",),
@@ -58,7 +58,7 @@ ROLES: tuple[Role, ...] = (
     Role("reid", "face re-identification", puts=("target_init", "reacquired", "gallery"),
          reads=("frames", "tracks"), serves=("enrol",), asks=("tracker_init",)),
     Role("motion", "the velocity controller: the only role that commands the base",
-         puts=("cmd_vel",), reads=("tracks",)),
+         puts=("cmd_vel",), reads=("tracks", "frames")),
     Role("pose", "robot and target pose", puts=("target_pose",),
          reads=("odometry", "slam_pose", "tracks", "ground_truth")),
     Role("recorder", "writes every key of the robot to MCAP", reads=("everything",)),

@@ -193,7 +193,7 @@ def test_the_cli_refuses_a_non_empty_folder_and_a_plain_listener(bundle: Path, t
     assert secure_main(["init", "--out", str(bundle)]) == 2
     assert secure_main(["init", "--out", str(tmp_path / "new"), "--listen", "tcp/0.0.0.0:7447"]) == 2
     assert secure_main(["roles"]) == 0
-    assert "| `motion` | `motion/cmd_vel` | `tracker/track` |" in capsys.readouterr().out
+    assert "| `motion` | `motion/cmd_vel` | `tracker/track`, `camera/frame` |" in capsys.readouterr().out
 
 
 # --- the role table ----------------------------------------------------------------------------
@@ -203,7 +203,7 @@ def test_least_privilege_in_the_table() -> None:
     assert publishers_of("reacquired") == {"reid"}
     assert {role.name for role in ROLES if "tracker_init" in role.asks} == {"reid", "operator"}
     assert {role.name for role in ROLES if "enrol" in role.asks} == {"operator"}
-    assert readers_of("frames") == {"tracker", "reid", "recorder", "viewer", "operator"}
+    assert readers_of("frames") == {"tracker", "reid", "motion", "recorder", "viewer", "operator"}  # motion: obstacles
     assert readers_of("gallery") == {"recorder"}
     viewer = BY_NAME["viewer"]
     assert (viewer.puts, viewer.serves, viewer.asks) == ((), (), ())
@@ -217,7 +217,7 @@ def test_every_topic_of_keys_py_has_a_publisher_and_a_reader() -> None:
     assert len(topics) >= 10  # a new topic in keys.py needs its publishers and readers in roles.py
     for name in topics:
         assert publishers_of(name), f"no role publishes {name}"
-        assert readers_of(name) - {"recorder"} or name in ("gallery", "ground_truth"), f"nobody reads {name}"
+        assert readers_of(name) - {"recorder"} or name in ("gallery", "ground_truth", "contact"), f"nobody reads {name}"
     services = [name for name in dir(Keys) if isinstance(getattr(Keys, name), property)
                 and hasattr(getattr(keys, name), "request")]
     for name in services:
