@@ -18,6 +18,7 @@
 #   HF_ROUTER_BIND   host address the router's port is published on (default 127.0.0.1: this
 #                    machine only; 0.0.0.0 exposes it on every interface, see docs/deploy.md)
 #   HF_ROUTER_PORT   host port of the router (default 7447)
+#   HF_VIEWER_PORT, HF_FOXGLOVE_PORT   host ports of the viewer's page and Foxglove (8080, 8765)
 #   HF_SCENARIO, HF_SIM_PACING   the simulator's scenario and pacing (--realtime, --lockstep)
 #   HF_IMAGE_EXTRAS  optional dependency groups built into the image (realsense)
 
@@ -211,8 +212,8 @@ services:
       HF_LOG_LEVEL: ${HF_LOG_LEVEL:-INFO}
       HF_VIEWER_HOST: 0.0.0.0     # inside the container; published on the host's loopback only
     ports:
-      - "127.0.0.1:8080:8080/tcp"  # the page
-      - "127.0.0.1:8765:8765/tcp"  # Foxglove WebSocket
+      - "127.0.0.1:${HF_VIEWER_PORT:-8080}:8080/tcp"    # the page
+      - "127.0.0.1:${HF_FOXGLOVE_PORT:-8765}:8765/tcp"  # Foxglove WebSocket
     healthcheck:
       <<: *healthcheck
       test: ["CMD", "python", "-m", "deploy.healthcheck", "viewer"]

@@ -44,7 +44,8 @@ class ComposeRun:
         self.engine, self.root, self.project, self.work = engine, root, project, work
         self.work.mkdir(parents=True, exist_ok=True)
         self.env = dict(engine.env, COMPOSE_PROJECT_NAME=project, HF_SCENARIO=scenario, HF_SIM_PACING="--lockstep",
-                        HF_ROUTER_BIND="127.0.0.1", HF_ROUTER_PORT=str(free_tcp_port()))
+                        HF_ROUTER_BIND="127.0.0.1", HF_ROUTER_PORT=str(free_tcp_port()),
+                        HF_VIEWER_PORT=str(free_tcp_port()), HF_FOXGLOVE_PORT=str(free_tcp_port()))
         self.files = ["-f", str(root / "docker-compose.yml"), *self._memlock_override()]
         self.files += [arg for override in overrides for arg in ("-f", str(override))]
         self.expected_restarts: dict[str, int] = {}

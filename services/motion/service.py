@@ -8,6 +8,13 @@ arriving sooner after the last track-triggered command waits (the heartbeat neve
 than a period after any command), so a flood of tracks cannot flood the base, and in lockstep a
 track never waits for a heartbeat that just went out. Tracks are admitted by :meth:`MotionCore.admit`
 (plausible, and fresh by their capture stamp); refused ones are counted per kind in ``Health``.
+
+The controller runs on the *source's* clock: host time slowed to the rate at which the tracks'
+capture stamps advance (``CaptureClock.rate``: 1 for a live camera, so host time then; below 1
+for a simulator in lockstep, which pauses while the tracker works). So its staleness stop and
+its acceleration limits count sim time in lockstep, as the simulated base and its deadman do: a
+tracker that takes 0.5 s of host time per frame is not a stale one there, and the robot is not
+braked and restarted between every two frames.
 """
 
 from __future__ import annotations
@@ -64,12 +71,29 @@ class MotionLoop:
         self.tracks_in = 0
         self.late_commands = 0
         self.last_command: VelocityCommand | None = None
+        self._control_s: float | None = None
+        self._control_at = 0.0
+
+    def control_time(self, now: float) -> float:
+        """The controller's clock at host time ``now``: advances at the source clock's rate."""
+        if self._control_s is None:
+            self._control_s = now
+        else:
+            self._control_s += self.core.clock.rate * max(0.0, now - self._control_at)
+        self._control_at = now
+        return self._control_s
+
+    def _host_time_of(self, control_s: float, now: float) -> float:
+        """Host time at which the controller's clock reaches ``control_s`` (from ``now``)."""
+        return now + (control_s - self.control_time(now)) / self.core.clock.rate
 
     def run_once(self) -> VelocityCommand | None:
         """Wait (at most until the heartbeat is due) for a track; publish if one came or it is due."""
         now = self._clock()
         due = now if self._last_publish is None else self._last_publish + self._period
         stale_at = self.core.controller.stale_at()
+        if stale_at is not None:
+            stale_at = self._host_time_of(stale_at, now)
         if stale_at is not None and now <= stale_at < due:
             due = stale_at + 1e-3  # brake at the staleness limit, not up to a period after it
         allowed = now if self._last_track_publish is None else self._last_track_publish + self._min_interval
@@ -96,11 +120,11 @@ class MotionLoop:
         if problem is not None:
             self.rejections.reject(problem, what=f"track {track.seq}")
             return False
-        self.core.on_track(track, now - age)
+        self.core.on_track(track, self.control_time(now) - age)
         return True
 
     def _publish(self, now: float) -> VelocityCommand:
-        out = self.core.command(now)
+        out = self.core.command(self.control_time(now))
         linear, angular, reason = out.linear, out.angular, out.reason
         if not (math.isfinite(linear) and math.isfinite(angular)):  # never expected; never sent
             log.error("motion: controller produced non-finite speeds (%r, %r); sending zeros", linear, angular)

@@ -120,10 +120,13 @@ def run(bus: ZenohBus | MemoryBus, settings: SimServiceSettings, stopping: threa
     published = 0
     with bus.queue(keys.cmd_vel, maxsize=64) as commands, \
             base_deadman(bus, sim, deadman, commands, settings.pacing == "realtime") as arrivals, \
-            bus.publisher(keys.frames) as frames, bus.publisher(keys.ground_truth) as truths, \
+            bus.publisher(keys.frames, reliable=settings.pacing != "realtime") as frames, \
+            bus.publisher(keys.ground_truth) as truths, \
             bus.publisher(keys.odometry) as odometry, bus.publisher(keys.slam_pose) as slam, \
             (bus.queue(keys.tracks, maxsize=64) if settings.pacing == "lockstep" else nullcontext()) as tracks:
         # only lockstep reads the tracker's results: an unread queue would overflow every frame
+        # frames are reliable unless in real time: a paced run must not lose one to congestion
+        # (a full shared-memory pool sends them as bytes, which a lossy topic drops: docs/deploy.md)
         start = time.monotonic()
         tracking = False   # lockstep engages once the tracker has answered a frame
         try:
