@@ -16,6 +16,8 @@ from datetime import datetime
 from pathlib import Path
 from types import TracebackType
 
+import yaml
+
 from deploy.docker_engine import OFFICIAL_BASE, Engine, run
 from deploy.docker_figures import Crash
 from shared.settings import free_tcp_port
@@ -65,7 +67,8 @@ class ComposeRun:
         LOG.warning("this engine cannot lift the memlock limit: containers keep %d KiB (Zenoh pools fitted under it)",
                     hard // 1024)
         override = self.work / "memlock.override.yml"
-        services = ("router", "sim", "tracker", "reid", "motion", "pose", "recorder", "monitor")
+        compose = yaml.safe_load((self.root / "docker-compose.yml").read_text())
+        services = [name for name, service in compose["services"].items() if "memlock" in service.get("ulimits", {})]
         lines = ["services:"] + [f"  {name}:\n    ulimits:\n      memlock: {hard}" for name in services]
         override.write_text("\n".join(lines) + "\n")
         return ["-f", str(override)]
