@@ -142,6 +142,8 @@ class CaptureClock:
         if slow or span >= s.resync_after_s:
             self.resyncs += 1
             self._history.clear()
+            if slow and stamp_ns > first_stamp:   # the refused messages measured the slow clock's rate
+                self._history.append((first_stamp, first_arrived))
             self._accept(stamp_ns, arrived_s)
             return Judgement("resync", age)
         return Judgement("stale" if age > 0 else "ahead", age)

@@ -74,3 +74,12 @@ def test_a_restarted_source_clock_is_followed_after_resync_after_s() -> None:
     assert restarted[:80] == ["stale"] * 80     # a real-time stream 1000 s behind: not a slow source
     assert "resync" in restarted and restarted[-5:] == ["fresh"] * 5
     assert clock.resyncs == 1
+
+
+def test_a_source_slower_than_the_limit_from_the_start_is_refused_once_then_fresh() -> None:
+    """Lockstep behind a tracker at 1.25 frames/s: 1/15 s of sim time per 0.8 s of host time. The
+    refused frame and the resync measure the slow clock's rate, so the frames after it are fresh."""
+    clock = CaptureClock(FreshnessSettings(max_age_s=0.3))
+    verdicts = feed(clock, [i * 66_666_667 for i in range(20)], [100.0 + 0.8 * i for i in range(20)])
+    assert verdicts[:3] == ["fresh", "stale", "resync"]
+    assert set(verdicts[3:]) == {"fresh"}, verdicts

@@ -151,3 +151,45 @@ def test_under_the_service_runtime_it_reports_health() -> None:
         rt.stopping.set()
         worker.join(2.0)
     assert any(h.frames_out > 0 for h in health)
+
+
+def _paced_loop(sim_step_s: float, host_step_s: float, frames: int) -> list[VelocityCommand]:
+    """Tracks whose capture stamps advance ``sim_step_s`` per ``host_step_s`` of host time (a
+    simulator in lockstep behind a slow tracker when sim_step_s < host_step_s); the commands."""
+    clock = [100.0]
+    sent: list[VelocityCommand] = []
+    due = [clock[0] + host_step_s * (k + 1) for k in range(frames)]
+    seq = [0]
+
+    class Source:
+        def get(self, timeout: float | None = None) -> TargetTrack | None:
+            limit = clock[0] + (timeout or 0.0)
+            if due and due[0] <= limit:
+                clock[0] = due.pop(0)
+                seq[0] += 1
+                return track(seq[0], 5.0 + sim_step_s * seq[0], depth=3.0)
+            clock[0] = limit
+            return None
+
+    class Sink:
+        def put(self, message: VelocityCommand) -> None:
+            sent.append(message)
+
+    loop = MotionLoop(MotionCore(MotionSettings()), Source(), Sink(), clock=lambda: clock[0])
+    while due:
+        loop.run_once()
+    return sent
+
+
+def test_in_lockstep_the_controller_lives_on_the_source_clock() -> None:
+    """0.067 s of sim time per 0.8 s of host time (a tracker at 1.25 frames/s): no staleness
+    stop between frames, and the speed builds up in sim time, as the simulated base moves."""
+    slow = _paced_loop(sim_step_s=1 / 15, host_step_s=0.8, frames=40)[-60:]
+    assert not any(c.reason == "stopped-stale" for c in slow), [c.reason for c in slow]
+    assert slow[-1].linear > 0.3
+
+
+def test_a_live_source_late_by_more_than_the_limit_still_stops() -> None:
+    """A live stream (stamps advance as host time does) with 0.8 s gaps: stale between tracks."""
+    live = _paced_loop(sim_step_s=0.8, host_step_s=0.8, frames=10)
+    assert sum(c.reason == "stopped-stale" for c in live[-40:]) >= 20
