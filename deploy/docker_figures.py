@@ -3,7 +3,8 @@
 The goals are those of ``./run demo``'s table (README, docs/closed_loop.md) and of the closed-loop
 tests (tests/closed_loop): the distance error median, no time following a non-target, the
 frame-to-command latency median, the stop after each disappearance and following again after
-each return.
+each return. In lockstep the stop and re-follow times are judged in sim time
+(:func:`retimed_to_sim_time`), the latency on the wall clock.
 """
 
 from __future__ import annotations
@@ -14,7 +15,7 @@ from pathlib import Path
 
 from shared.codec import decode
 from shared.keys import Keys
-from shared.recording.mcapfile import RecordingReader
+from shared.recording.mcapfile import RecordingReader, RecordingWriter, WriterSettings
 from shared.schemas import VelocityCommand
 
 
@@ -23,6 +24,8 @@ class Goal:
     label: str
     holds: Callable[[dict], bool]
     shown: Callable[[dict], str]
+    wall_clock: bool = False
+    """a timing goal of the machine (grows with its load), not of the closed loop"""
 
 
 def _seconds(values: Sequence[float | None]) -> str:
@@ -39,7 +42,8 @@ GOALS = (
          lambda m: m["time_following_non_target_s"] == 0.0, lambda m: f"{m['time_following_non_target_s']:.2f} s"),
     Goal("frame-to-command latency median <= 40 ms",
          lambda m: m["latency_median_ms"] is not None and m["latency_median_ms"] <= 40.0,
-         lambda m: f"{m['latency_median_ms']:.1f} ms" if m["latency_median_ms"] is not None else "n/a"),
+         lambda m: f"{m['latency_median_ms']:.1f} ms" if m["latency_median_ms"] is not None else "n/a",
+         wall_clock=True),
     Goal(f"stopped within {STOP_WITHIN_S} s of each disappearance (at least one)",
          lambda m: bool(m["stop_after_vanish_s"]) and all(v is not None and v <= STOP_WITHIN_S
                                                           for v in m["stop_after_vanish_s"]),
@@ -51,15 +55,55 @@ GOALS = (
 )
 
 
-def check_goals(metrics: dict) -> list[str]:
-    """What misses its goal, in words (empty: every goal holds)."""
-    return [f"{goal.label}: {goal.shown(metrics)}" for goal in GOALS if not goal.holds(metrics)]
+def check_goals(metrics: dict, wall_clock: bool = True) -> list[str]:
+    """What misses its goal, in words (empty: every goal holds); ``wall_clock=False`` leaves out
+    the timing goals (latency), which on a loaded machine measure the load."""
+    return [f"{goal.label}: {goal.shown(metrics)}" for goal in GOALS
+            if (wall_clock or not goal.wall_clock) and not goal.holds(metrics)]
 
 
-def goals_table(metrics: dict) -> str:
-    rows = [f"| {goal.label} | {goal.shown(metrics)} | {'holds' if goal.holds(metrics) else 'MISSED'} |"
-            for goal in GOALS]
+def goals_table(metrics: dict, wall_clock: bool = True) -> str:
+    def verdict(goal: Goal) -> str:
+        if goal.holds(metrics):
+            return "holds"
+        return "MISSED" if wall_clock or not goal.wall_clock else "missed (wall clock: not judged, --judge-latency)"
+    rows = [f"| {goal.label} | {goal.shown(metrics)} | {verdict(goal)} |" for goal in GOALS]
     return "\n".join(["| goal | measured | |", "|---|---|---|", *rows]) + "\n"
+
+
+TRUTH_SCHEMA = "ground_truth"
+
+
+def retimed_to_sim_time(recording: Path, out: Path) -> Path:
+    """A copy of ``recording`` whose receive times are sim time, for the report builder.
+
+    In lockstep the simulator waits for the tracker at every frame, so on a loaded machine its
+    20 s scenario takes minutes of wall clock, and the report's stop and re-follow times (from
+    the recorder's receive clock) grow with the slowdown, while the simulated robot and person
+    live on sim time. Each message's receive time becomes the sim time of the newest ground
+    truth the recorder had received by then (the simulator publishes one per frame, stamped
+    with its sim time); the order of the messages is kept. Latencies of the copy are void.
+    """
+    truth = [(m.log_time_ns, m.publish_time_ns) for m in RecordingReader(recording) if m.schema_name == TRUTH_SCHEMA]
+    if not truth:
+        raise ValueError(f"{recording}: no ground truth to read sim time from")
+    writer = RecordingWriter(WriterSettings(path=out, codec="raw"))
+    index, sim_ns = 0, truth[0][1]
+    try:
+        for message in RecordingReader(recording):   # in receive order
+            while index < len(truth) and truth[index][0] <= message.log_time_ns:
+                sim_ns = max(sim_ns, truth[index][1])
+                index += 1
+            writer.write(message.key, message.payload, message.schema_name, sim_ns, message.publish_time_ns)
+    finally:
+        writer.close()
+    return out
+
+
+def in_sim_time(wall: dict, sim: dict) -> dict:
+    """The figures judged: the stop and re-follow times in sim time, everything else as measured."""
+    return {**wall, "stop_after_vanish_s": sim["stop_after_vanish_s"],
+            "follow_after_return_s": sim["follow_after_return_s"]}
 
 
 @dataclass(frozen=True)

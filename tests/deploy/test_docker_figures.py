@@ -10,10 +10,10 @@ import pytest
 import yaml
 
 from deploy.docker_compose_run import _epoch
-from deploy.docker_figures import Crash, check_goals, crash_figures, goals_table
+from deploy.docker_figures import Crash, check_goals, crash_figures, goals_table, in_sim_time, retimed_to_sim_time
 from shared.codec import encode
 from shared.keys import Keys
-from shared.recording.mcapfile import RecordingWriter, WriterSettings
+from shared.recording.mcapfile import RecordingReader, RecordingWriter, WriterSettings
 from shared.schemas import VelocityCommand
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -42,6 +42,31 @@ def test_a_figure_off_its_goal_is_named(field: str, value: object, goal: str) ->
     problems = check_goals({**DEMO, field: value})
     assert len(problems) == 1 and goal in problems[0]
     assert "MISSED" in goals_table({**DEMO, field: value})
+
+
+def test_the_latency_goal_is_shown_but_judged_only_when_asked() -> None:
+    slow = {**DEMO, "latency_median_ms": 98.4}
+    assert check_goals(slow, wall_clock=False) == []
+    assert "not judged" in goals_table(slow, wall_clock=False)
+    assert check_goals({**slow, "follow_after_return_s": [4.0]}, wall_clock=False)[0].startswith("following again")
+
+
+def test_a_lockstep_recording_is_retimed_to_sim_time(tmp_path: Path) -> None:
+    """Sim frames 0.04 s apart received 0.3 s apart (a slow tracker): the commands received
+    between two truths take the newer truth's sim time, and the stop times follow."""
+    key = Keys("robot1").cmd_vel.key
+    writer = RecordingWriter(WriterSettings(path=tmp_path / "run.mcap", codec="raw"))
+    for k in range(10):
+        wall, sim = round((100 + 0.3 * k) * 1e9), round(0.04 * k * 1e9)
+        writer.write("humanfollow/robot1/sim/ground_truth", b"t", "ground_truth", wall, sim)
+        writer.write(key, encode(_command(0.3, "following", k)), "velocity_command", wall + 100_000_000, sim)
+    writer.close()
+    out = retimed_to_sim_time(tmp_path / "run.mcap", tmp_path / "sim.mcap")
+    retimed = [(m.schema_name, m.log_time_ns) for m in RecordingReader(out)]
+    assert len(retimed) == 20
+    assert [t for name, t in retimed if name == "velocity_command"] == [round(0.04 * k * 1e9) for k in range(10)]
+    judged = in_sim_time({**DEMO, "stop_after_vanish_s": [2.1]}, {**DEMO, "stop_after_vanish_s": [0.1]})
+    assert judged["stop_after_vanish_s"] == [0.1] and check_goals(judged) == []
 
 
 def _command(linear: float, reason: str, seq: int) -> VelocityCommand:
