@@ -1,7 +1,8 @@
 """One run of docker-compose.yml's sim profile, watched: crashes, restarts and health by name.
 
 A compose project of its own (its containers, network and volume removed on exit, whatever
-happened), the router's port on a free port of 127.0.0.1, the simulator ``--lockstep``.
+happened), the router's port on a free port of 127.0.0.1, the simulator ``--lockstep`` (or
+``--realtime``).
 """
 
 from __future__ import annotations
@@ -42,10 +43,10 @@ def _epoch(stamp: str) -> float:
 
 class ComposeRun:
     def __init__(self, engine: Engine, root: Path, project: str, scenario: str, work: Path,
-                 overrides: tuple[Path, ...] = ()) -> None:
+                 overrides: tuple[Path, ...] = (), pacing: str = "lockstep") -> None:
         self.engine, self.root, self.project, self.work = engine, root, project, work
         self.work.mkdir(parents=True, exist_ok=True)
-        self.env = dict(engine.env, COMPOSE_PROJECT_NAME=project, HF_SCENARIO=scenario, HF_SIM_PACING="--lockstep",
+        self.env = dict(engine.env, COMPOSE_PROJECT_NAME=project, HF_SCENARIO=scenario, HF_SIM_PACING=f"--{pacing}",
                         HF_ROUTER_BIND="127.0.0.1", HF_ROUTER_PORT=str(free_tcp_port()),
                         HF_VIEWER_PORT=str(free_tcp_port()), HF_FOXGLOVE_PORT=str(free_tcp_port()))
         self.files = ["-f", str(root / "docker-compose.yml"), *self._memlock_override()]
@@ -166,6 +167,11 @@ class ComposeRun:
             state = self.check()[service]
             if state["RestartCount"] > before and state["State"]["Status"] == "running":
                 restarted_at = _epoch(state["State"]["StartedAt"])
+                # when the killed process ended (Docker's record), not when `docker exec` was
+                # asked to kill it: on a loaded machine the exec itself can take seconds
+                finished = state["State"].get("FinishedAt", "")
+                if finished and not finished.startswith("0001"):
+                    killed_at = max(killed_at, min(_epoch(finished), restarted_at))
                 LOG.info("%s: restarted by its policy %.1f s after the kill", service, restarted_at - killed_at)
                 return Crash(service, killed_at, restarted_at)
             time.sleep(0.5)

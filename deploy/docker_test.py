@@ -14,8 +14,9 @@ On a machine with Docker it uses the running engine; with only Debian's packages
    ``./run demo``); the scenario's end ends the run. A service that crashes, restarts or turns
    unhealthy turns the run red, by name. The recording is taken from the volume and the report
    builder's closed-loop figures are checked against the goals of ``./run demo``'s table.
-3. The crash runs: the tracker, motion and the router, each in a run of its own, SIGKILLed once
-   the robot follows; each must be restarted by its restart policy and the robot must follow again.
+3. The crash runs (``indoor_route`` in real time): the tracker, motion and the router, each in a
+   run of its own, SIGKILLed once the robot follows; each must be restarted by its restart policy
+   and the robot must follow again.
    (``docker kill`` itself is a manual stop to Docker, which then ignores the restart policy: so
    the service's processes are killed inside the container, as a crash or the OOM killer does.)
 4. The robot image (``EXTRAS=realsense``) builds and its camera says that no device is connected.
@@ -57,7 +58,8 @@ class DockerTestSettings(BaseModel):
     model_config = ConfigDict(frozen=True, extra="forbid")
 
     scenario: str = Field(description="simulator scenario of the clean run")
-    crash_scenario: str = Field(description="simulator scenario of the crash run (long enough for three restarts)")
+    crash_scenario: str = Field(description="simulator scenario of the crash runs (long enough for a restart)")
+    crash_pacing: str = Field(description="the simulator's pacing in the crash runs: realtime or lockstep")
     red: bool = Field(description="check that a tracker crashing at start turns the run red")
     clean: bool = Field(description="run the clean run and check its closed-loop figures")
     crashes: bool = Field(description="run the crash run")
@@ -141,7 +143,7 @@ def crash_run(engine: Engine, settings: DockerTestSettings, work: Path, service:
     """One project per crashed service: once the robot follows, SIGKILL it; it must be restarted
     by its policy and the robot must follow again (motion's log says so live, the recording after)."""
     with ComposeRun(engine, ROOT, f"hfdt{os.getpid()}{service}", settings.crash_scenario,
-                    work / f"crash-{service}") as compose:
+                    work / f"crash-{service}", pacing=settings.crash_pacing) as compose:
         compose.up()
         compose.wait_until_following(timeout_s=180.0)
         crash = compose.crash(service)
@@ -195,7 +197,10 @@ def _terminated(signum: int, _frame: object) -> None:
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="./run docker-test", description=__doc__.splitlines()[0])
     parser.add_argument("--scenario", default="short_disappearance", help="scenario of the clean run")
-    parser.add_argument("--crash-scenario", default="short_disappearance", help="scenario of the crash run")
+    parser.add_argument("--crash-scenario", default="indoor_route", help="scenario of the crash runs (56 s)")
+    parser.add_argument("--crash-pacing", choices=("realtime", "lockstep"), default="realtime",
+                        help="pacing of the crash runs (default realtime: recovery is a wall-clock matter; in "
+                             "lockstep a tracker without a target stalls the simulator at 2 s a frame)")
     parser.add_argument("--no-red", action="store_true", help="skip the crash-at-start check")
     parser.add_argument("--no-clean", action="store_true", help="skip the clean run")
     parser.add_argument("--no-crashes", action="store_true", help="skip the crash run")
@@ -213,7 +218,8 @@ def main(argv: list[str] | None = None) -> int:
     logging.basicConfig(level=logging.INFO, format="%(asctime)s docker-test %(levelname)s: %(message)s")
     pip_cert = Path(os.environ["PIP_CERT"]) if os.environ.get("PIP_CERT") else HOST_CA_BUNDLE
     settings = DockerTestSettings(
-        scenario=args.scenario, crash_scenario=args.crash_scenario, crashes=not args.no_crashes,
+        scenario=args.scenario, crash_scenario=args.crash_scenario, crash_pacing=args.crash_pacing,
+        crashes=not args.no_crashes,
         red=not args.no_red, clean=not args.no_clean,
         robot=not args.no_robot, report_dir=args.keep_report, timeout_s=args.timeout,
         judge_latency=args.judge_latency,
