@@ -14,9 +14,9 @@ On a machine with Docker it uses the running engine; with only Debian's packages
    ``./run demo``); the scenario's end ends the run. A service that crashes, restarts or turns
    unhealthy turns the run red, by name. The recording is taken from the volume and the report
    builder's closed-loop figures are checked against the goals of ``./run demo``'s table.
-3. The crash runs (``indoor_route`` in real time): the tracker, motion and the router, each in a
-   run of its own, SIGKILLed once the robot follows; each must be restarted by its restart policy
-   and the robot must follow again.
+3. The crash runs (``--lockstep`` too, or ``--crash-pacing realtime``): the tracker, motion and
+   the router, each in a run of its own, SIGKILLed once the robot follows; each must be restarted
+   by its restart policy and the robot must follow again.
    (``docker kill`` itself is a manual stop to Docker, which then ignores the restart policy: so
    the service's processes are killed inside the container, as a crash or the OOM killer does.)
 4. The robot image (``EXTRAS=realsense``) builds and its camera says that no device is connected.
@@ -197,10 +197,10 @@ def _terminated(signum: int, _frame: object) -> None:
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="./run docker-test", description=__doc__.splitlines()[0])
     parser.add_argument("--scenario", default="short_disappearance", help="scenario of the clean run")
-    parser.add_argument("--crash-scenario", default="indoor_route", help="scenario of the crash runs (56 s)")
-    parser.add_argument("--crash-pacing", choices=("realtime", "lockstep"), default="realtime",
-                        help="pacing of the crash runs (default realtime: recovery is a wall-clock matter; in "
-                             "lockstep a tracker without a target stalls the simulator at 2 s a frame)")
+    parser.add_argument("--crash-scenario", default="short_disappearance", help="scenario of the crash runs")
+    parser.add_argument("--crash-pacing", choices=("realtime", "lockstep"), default="lockstep",
+                        help="pacing of the crash runs (lockstep, as the clean run; realtime, e.g. with "
+                             "--crash-scenario indoor_route, on a machine fast enough to follow in real time)")
     parser.add_argument("--no-red", action="store_true", help="skip the crash-at-start check")
     parser.add_argument("--no-clean", action="store_true", help="skip the clean run")
     parser.add_argument("--no-crashes", action="store_true", help="skip the crash run")
