@@ -1,7 +1,8 @@
 """One run of docker-compose.yml's sim profile, watched: crashes, restarts and health by name.
 
 A compose project of its own (its containers, network and volume removed on exit, whatever
-happened), the router's port on a free port of 127.0.0.1, the simulator ``--lockstep``.
+happened), the router's port on a free port of 127.0.0.1, the simulator ``--lockstep`` (or
+``--realtime``).
 """
 
 from __future__ import annotations
@@ -15,6 +16,8 @@ import time
 from datetime import datetime
 from pathlib import Path
 from types import TracebackType
+
+import yaml
 
 from deploy.docker_engine import OFFICIAL_BASE, Engine, run
 from deploy.docker_figures import Crash
@@ -40,11 +43,12 @@ def _epoch(stamp: str) -> float:
 
 class ComposeRun:
     def __init__(self, engine: Engine, root: Path, project: str, scenario: str, work: Path,
-                 overrides: tuple[Path, ...] = ()) -> None:
+                 overrides: tuple[Path, ...] = (), pacing: str = "lockstep") -> None:
         self.engine, self.root, self.project, self.work = engine, root, project, work
         self.work.mkdir(parents=True, exist_ok=True)
-        self.env = dict(engine.env, COMPOSE_PROJECT_NAME=project, HF_SCENARIO=scenario, HF_SIM_PACING="--lockstep",
-                        HF_ROUTER_BIND="127.0.0.1", HF_ROUTER_PORT=str(free_tcp_port()))
+        self.env = dict(engine.env, COMPOSE_PROJECT_NAME=project, HF_SCENARIO=scenario, HF_SIM_PACING=f"--{pacing}",
+                        HF_ROUTER_BIND="127.0.0.1", HF_ROUTER_PORT=str(free_tcp_port()),
+                        HF_VIEWER_PORT=str(free_tcp_port()), HF_FOXGLOVE_PORT=str(free_tcp_port()))
         self.files = ["-f", str(root / "docker-compose.yml"), *self._memlock_override()]
         self.files += [arg for override in overrides for arg in ("-f", str(override))]
         self.expected_restarts: dict[str, int] = {}
@@ -64,7 +68,8 @@ class ComposeRun:
         LOG.warning("this engine cannot lift the memlock limit: containers keep %d KiB (Zenoh pools fitted under it)",
                     hard // 1024)
         override = self.work / "memlock.override.yml"
-        services = ("router", "sim", "tracker", "reid", "motion", "pose", "recorder", "monitor")
+        compose = yaml.safe_load((self.root / "docker-compose.yml").read_text())
+        services = [name for name, service in compose["services"].items() if "memlock" in service.get("ulimits", {})]
         lines = ["services:"] + [f"  {name}:\n    ulimits:\n      memlock: {hard}" for name in services]
         override.write_text("\n".join(lines) + "\n")
         return ["-f", str(override)]
@@ -162,6 +167,11 @@ class ComposeRun:
             state = self.check()[service]
             if state["RestartCount"] > before and state["State"]["Status"] == "running":
                 restarted_at = _epoch(state["State"]["StartedAt"])
+                # when the killed process ended (Docker's record), not when `docker exec` was
+                # asked to kill it: on a loaded machine the exec itself can take seconds
+                finished = state["State"].get("FinishedAt", "")
+                if finished and not finished.startswith("0001"):
+                    killed_at = max(killed_at, min(_epoch(finished), restarted_at))
                 LOG.info("%s: restarted by its policy %.1f s after the kill", service, restarted_at - killed_at)
                 return Crash(service, killed_at, restarted_at)
             time.sleep(0.5)

@@ -14,8 +14,9 @@ On a machine with Docker it uses the running engine; with only Debian's packages
    ``./run demo``); the scenario's end ends the run. A service that crashes, restarts or turns
    unhealthy turns the run red, by name. The recording is taken from the volume and the report
    builder's closed-loop figures are checked against the goals of ``./run demo``'s table.
-3. The crash runs: the tracker, motion and the router, each in a run of its own, SIGKILLed once
-   the robot follows; each must be restarted by its restart policy and the robot must follow again.
+3. The crash runs (``--lockstep`` too, or ``--crash-pacing realtime``): the tracker, motion and
+   the router, each in a run of its own, SIGKILLed once the robot follows; each must be restarted
+   by its restart policy and the robot must follow again.
    (``docker kill`` itself is a manual stop to Docker, which then ignores the restart policy: so
    the service's processes are killed inside the container, as a crash or the OOM killer does.)
 4. The robot image (``EXTRAS=realsense``) builds and its camera says that no device is connected.
@@ -40,7 +41,7 @@ from pydantic import BaseModel, ConfigDict, Field
 
 from deploy.docker_compose_run import ComposeRun, RunFailed
 from deploy.docker_engine import Engine, EngineSettings, run
-from deploy.docker_figures import check_goals, crash_figures, goals_table
+from deploy.docker_figures import check_goals, crash_figures, goals_table, in_sim_time, retimed_to_sim_time
 from shared.recording.mcapfile import RecordingReader
 
 LOG = logging.getLogger("docker-test")
@@ -57,7 +58,8 @@ class DockerTestSettings(BaseModel):
     model_config = ConfigDict(frozen=True, extra="forbid")
 
     scenario: str = Field(description="simulator scenario of the clean run")
-    crash_scenario: str = Field(description="simulator scenario of the crash run (long enough for three restarts)")
+    crash_scenario: str = Field(description="simulator scenario of the crash runs (long enough for a restart)")
+    crash_pacing: str = Field(description="the simulator's pacing in the crash runs: realtime or lockstep")
     red: bool = Field(description="check that a tracker crashing at start turns the run red")
     clean: bool = Field(description="run the clean run and check its closed-loop figures")
     crashes: bool = Field(description="run the crash run")
@@ -65,6 +67,7 @@ class DockerTestSettings(BaseModel):
     report_dir: Path | None = Field(description="keep the reports and recordings here (default: a temporary folder)")
     pip_cert: Path | None = Field(description="CA bundle given to pip at build time only")
     timeout_s: float = Field(gt=0, description="longest a run may take, wall clock")
+    judge_latency: bool = Field(description="the frame-to-command latency goal fails the run too (an idle machine)")
 
 
 def build_images(engine: Engine, settings: DockerTestSettings) -> dict[str, float]:
@@ -122,9 +125,15 @@ def clean_run(engine: Engine, settings: DockerTestSettings, work: Path) -> dict:
     count = sum(1 for _ in reader)
     if not reader.complete:
         raise RunFailed(f"the recording in the volume is not a complete MCAP file ({count} messages; {reader.damage})")
-    metrics = report(recording, work / "clean" / settings.scenario)
-    problems = check_goals(metrics)
-    sys.stdout.write(goals_table(metrics))
+    wall = report(recording, work / "clean" / settings.scenario)
+    sim = report(retimed_to_sim_time(recording, work / "clean" / "sim-time.mcap"),
+                 work / "clean" / f"{settings.scenario}-sim-time")
+    metrics = in_sim_time(wall, sim)
+    LOG.info("stop / re-follow times: %s / %s s on the wall clock, %s / %s s in sim time",
+             wall["stop_after_vanish_s"], wall["follow_after_return_s"], sim["stop_after_vanish_s"],
+             sim["follow_after_return_s"])
+    problems = check_goals(metrics, wall_clock=settings.judge_latency)
+    sys.stdout.write(goals_table(metrics, wall_clock=settings.judge_latency))
     if problems:
         raise RunFailed("the closed-loop figures miss their goals:\n- " + "\n- ".join(problems))
     return metrics
@@ -134,7 +143,7 @@ def crash_run(engine: Engine, settings: DockerTestSettings, work: Path, service:
     """One project per crashed service: once the robot follows, SIGKILL it; it must be restarted
     by its policy and the robot must follow again (motion's log says so live, the recording after)."""
     with ComposeRun(engine, ROOT, f"hfdt{os.getpid()}{service}", settings.crash_scenario,
-                    work / f"crash-{service}") as compose:
+                    work / f"crash-{service}", pacing=settings.crash_pacing) as compose:
         compose.up()
         compose.wait_until_following(timeout_s=180.0)
         crash = compose.crash(service)
@@ -188,7 +197,10 @@ def _terminated(signum: int, _frame: object) -> None:
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="./run docker-test", description=__doc__.splitlines()[0])
     parser.add_argument("--scenario", default="short_disappearance", help="scenario of the clean run")
-    parser.add_argument("--crash-scenario", default="short_disappearance", help="scenario of the crash run")
+    parser.add_argument("--crash-scenario", default="short_disappearance", help="scenario of the crash runs")
+    parser.add_argument("--crash-pacing", choices=("realtime", "lockstep"), default="lockstep",
+                        help="pacing of the crash runs (lockstep, as the clean run; realtime, e.g. with "
+                             "--crash-scenario indoor_route, on a machine fast enough to follow in real time)")
     parser.add_argument("--no-red", action="store_true", help="skip the crash-at-start check")
     parser.add_argument("--no-clean", action="store_true", help="skip the clean run")
     parser.add_argument("--no-crashes", action="store_true", help="skip the crash run")
@@ -200,13 +212,17 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--no-install", action="store_true", help="never install packages with apt")
     parser.add_argument("--keep-report", type=Path, help="keep the reports and recordings in this folder")
     parser.add_argument("--timeout", type=float, default=1200.0, help="wall-clock limit per run, s")
+    parser.add_argument("--judge-latency", action="store_true",
+                        help="fail on the latency goal too (default: shown; on a loaded machine it measures the load)")
     args = parser.parse_args(argv)
     logging.basicConfig(level=logging.INFO, format="%(asctime)s docker-test %(levelname)s: %(message)s")
     pip_cert = Path(os.environ["PIP_CERT"]) if os.environ.get("PIP_CERT") else HOST_CA_BUNDLE
     settings = DockerTestSettings(
-        scenario=args.scenario, crash_scenario=args.crash_scenario, crashes=not args.no_crashes,
+        scenario=args.scenario, crash_scenario=args.crash_scenario, crash_pacing=args.crash_pacing,
+        crashes=not args.no_crashes,
         red=not args.no_red, clean=not args.no_clean,
         robot=not args.no_robot, report_dir=args.keep_report, timeout_s=args.timeout,
+        judge_latency=args.judge_latency,
         pip_cert=pip_cert if pip_cert.is_file() else None)
     signal.signal(signal.SIGTERM, _terminated)
     engine = Engine(EngineSettings(cache_dir=args.cache, base=args.base, install=not args.no_install))
