@@ -17,7 +17,7 @@ from shared.schemas import Box, RGBDFrame, TargetTrack
 K = kinect_intrinsics()
 MOUNT = CameraMount()
 OBST = ObstacleSettings()
-SAFE = SafetySettings()
+SAFE = SafetySettings(enabled=True)
 
 
 def _rays() -> tuple[np.ndarray, np.ndarray]:
@@ -175,7 +175,7 @@ def test_the_motion_core_stops_short_of_a_man_in_front_of_her_and_ignores_her() 
     speeds = {}
     for name, depth in (("her only", her_only), ("man at 0.9 m", slowed), ("man at 0.6 m", blocked)):
         now = [0.0]
-        core = MotionCore(MotionSettings(), clock=lambda now=now: now[0])
+        core = MotionCore(MotionSettings(safety=SAFE), clock=lambda now=now: now[0])
         for i in range(40):
             t = now[0] = i / 30.0
             core.on_frame(RGBDFrame(stamp_ns=i, seq=i, intrinsics=K, rgb=np.zeros((K.height, K.width, 3), np.uint8),
