@@ -8,6 +8,7 @@ wrote (the demo's printed table and report folders, the benchmark's ``results.js
 from __future__ import annotations
 
 import json
+import re
 import subprocess
 import sys
 from collections.abc import Sequence
@@ -62,9 +63,14 @@ def run_demo(root: Path, report: Path, scenarios: Sequence[str], seed: int, dura
                    recordings)
 
 
+def _without_folder(line: str) -> str:
+    """The demo's disk-use line without the folder it wrote to (a path of this machine)."""
+    return re.sub(r" in \S+/ \(", " (", line)
+
+
 def closed_loop_markdown(run: DemoRun, measured: str) -> str:
     return "\n".join([
-        f"`{run.command}`: {measured}; {run.progress[-1] if run.progress else ''}", "",
+        f"`{run.command}`: {measured}; {_without_folder(run.progress[-1]) if run.progress else ''}", "",
         *run.table, "",
         "Rows timed by the wall clock (" + ", ".join(WALL_CLOCK_ROWS) + ") depend on the machine and its load; "
         "the others are lockstep figures (see *Repeatability* below).",
