@@ -83,8 +83,11 @@ def test_the_base_stops_by_itself(drop_token: bool, block: bool, message: str, w
         done.set()
         motion.join(5.0)
         logger.removeHandler(handler)
-    trips = [(t, text) for t, text in handler.records if text.startswith("deadman:")]
-    assert len(trips) == 1 and message in trips[0][1], trips
+    every_trip = [(t, text) for t, text in handler.records if text.startswith("deadman:")]
+    # A trip while the test's motion thread was itself starved for 0.3 s is the deadman doing its
+    # job (seen on a loaded CI machine); the one that counts is the first after motion failed.
+    trips = [(t, text) for t, text in every_trip if t >= ended[0] - 0.05]
+    assert len(trips) == 1 and message in trips[0][1], every_trip
     assert -0.05 <= trips[0][0] - ended[0] <= within_s, f"tripped {trips[0][0] - ended[0]:.3f} s after motion failed"
     assert not block or blocked, "the loop never blocked"
     xs = [t.robot.x for t in truths if t.robot is not None]
