@@ -219,8 +219,8 @@ class RecordingReader:
                     continue
                 return
             body = stream.read(length)
-            if opcode in (Opcode.CHUNK, Opcode.MESSAGE_INDEX) and self._length_damaged(stream, offset, opcode, body):
-                body = body[:fields_end(opcode, body)]
+            if opcode in (Opcode.CHUNK, Opcode.MESSAGE_INDEX):
+                body = self._within_fields(stream, offset, opcode, body)
             try:
                 records, problem = _read_records(body, opcode, True)
             except _PARSE_ERRORS as error:
@@ -238,19 +238,19 @@ class RecordingReader:
                 else:
                     self._define([record])
 
-    def _length_damaged(self, stream: Any, offset: int, opcode: int, body: bytes) -> bool:
-        """A record whose length says more than its fields hold: the length was damaged; go on
-        where the fields end."""
+    def _within_fields(self, stream: Any, offset: int, opcode: int, body: bytes) -> bytes:
+        """``body``, cut where its fields end when its record length says more (the length was
+        damaged: it would swallow the records after it); reading then goes on there."""
         try:
             end = fields_end(opcode, body)
         except _PARSE_ERRORS:
-            return False  # the record itself is damaged: reported when it is read
+            return body  # the record itself is damaged: reported when it is read
         if end >= len(body):
-            return False
+            return body
         self._damaged(offset, f"record length {len(body)} but its fields end at {end}: "
                               f"reading resumed at byte {offset + 9 + end}")
         stream.seek(offset + 9 + end)
-        return True
+        return body[:end]
 
     def _resync(self, stream: Any, offset: int, size: int, reason: str, fallback: int | None = None) -> bool:
         """After a record whose header cannot be trusted: go on at the next plausible chunk record
