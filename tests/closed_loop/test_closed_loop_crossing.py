@@ -21,7 +21,7 @@ from tests.closed_loop.analysis import judge_run
 from tests.closed_loop.graph import running_graph
 from tests.closed_loop.timeline import timeline
 
-pytestmark = pytest.mark.integration
+pytestmark = [pytest.mark.integration, pytest.mark.load_tolerant]
 log = logging.getLogger("tests.closed_loop")
 
 PL_LEAVES_0_WITHIN_S = 0.3

@@ -38,7 +38,7 @@ from tests.closed_loop.analysis import (
 from tests.closed_loop.graph import Streams, running_graph
 from tests.closed_loop.timeline import around
 
-pytestmark = pytest.mark.integration
+pytestmark = [pytest.mark.integration, pytest.mark.load_tolerant]
 log = logging.getLogger("tests.closed_loop")
 
 STOP_WITHIN_S = 0.5

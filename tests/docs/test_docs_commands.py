@@ -21,7 +21,8 @@ import pytest
 
 from tests.docs.blocks import documents, extract
 
-pytestmark = pytest.mark.integration
+pytestmark = [pytest.mark.integration, pytest.mark.load_tolerant,
+              pytest.mark.xdist_group("docs")]  # one worker, in document order
 ROOT = Path(__file__).resolve().parents[2]
 TIMEOUT_S = 300.0
 """Per command: a short demo takes about 30 s at load 8 on 2 cores; CI machines may be slower."""

@@ -107,17 +107,41 @@ def run_short_disappearance(env: dict[str, str], endpoint: str, *motion_args: st
     return truth, tracks, commands
 
 
+HOLD_S = 0.25
+"""The brake bound, in sim time: a switch to PL >= 1 is judged if PL stays >= 1 this long."""
+
+
+def held_switches(tracks: list) -> list[tuple[float, TargetTrack]]:
+    """The switches from PL 0 to PL >= 1 after which PL stays >= 1 for HOLD_S of sim time.
+
+    A PL 1 that lasts a frame or two, then PL 0 again, ends the brake ramp before it reaches zero
+    (motion follows again, as it should); the next zero may then come seconds later, which says
+    nothing about how fast motion stops. Such flickers are logged, not judged."""
+    held = []
+    for i in range(1, len(tracks)):
+        (_, before), (t_switch, track) = tracks[i - 1], tracks[i]
+        if before.pl != 0 or track.pl == 0:
+            continue
+        window = [t for _, t in tracks[i:] if t.stamp_ns - track.stamp_ns <= HOLD_S * 1e9]
+        if all(t.pl >= 1 for t in window):
+            held.append((t_switch, track))
+        else:
+            log.info("PL >= 1 at frame %d for less than %.2f s of sim time: not judged", track.frame_seq, HOLD_S)
+    return held
+
+
 def check_stops_on_pl(tracks: list, commands: list) -> list[float]:
-    """Every switch to PL >= 1 gives a zero command within 0.25 s of sim time (the simulator is in
-    lockstep, so host time says how loaded the machine is, not how far the robot went) and within
-    2 s of host time (motion did not hang). The stop is a ramp at the brake limits on motion's
-    source clock, several frames long, so the bound is on the commands' source stamps."""
-    switches = [(ts, b) for (_, a), (ts, b) in zip(tracks, tracks[1:]) if a.pl == 0 and b.pl >= 1]
+    """Every switch to PL >= 1 that holds (held_switches) gives a zero command within HOLD_S of
+    sim time (the simulator is in lockstep, so host time says how loaded the machine is, not how
+    far the robot went) and within 2 s of host time (motion did not hang). The stop is a ramp at
+    the brake limits on motion's source clock, several frames long, so the bound is on the
+    commands' source stamps."""
+    switches = held_switches(tracks)
     for t_switch, track in switches:
         zero_at, zero = next((ts, c) for ts, c in commands if ts >= t_switch and not moving(c, 1e-3))
         sim_s = (zero.stamp_ns - track.stamp_ns) / 1e9
         log.info("PL >= 1 track -> zero command after %.3f s sim time, %.3f s host time", sim_s, zero_at - t_switch)
-        assert sim_s <= 0.25, (track, zero)
+        assert sim_s <= HOLD_S, (track, zero)
         assert zero_at - t_switch <= 2.0, (t_switch, zero_at)
     return [ts for ts, _ in switches]
 

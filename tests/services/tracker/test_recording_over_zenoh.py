@@ -21,7 +21,7 @@ from shared.schemas import Health, RGBDFrame, TargetTrack
 from shared.settings import BusSettings
 from tests.procs import ROOT, ServiceProcess
 
-pytestmark = pytest.mark.integration
+pytestmark = [pytest.mark.integration, pytest.mark.load_tolerant]
 
 SECONDS = 9.0  # she hides behind the pillar after about 6 s
 
