@@ -18,7 +18,7 @@ class ScenarioOutcome(BaseModel):
 
     model_config = ConfigDict(frozen=True, extra="forbid")
 
-    scenario: str = Field(description="scenario name")
+    scenario: str = Field(description="the run's name: its scenario, and its seed when there are several")
     seconds: float = Field(ge=0, description="wall-clock time of the launch")
     exit_code: int | None = Field(description="the launcher's exit code; None when it timed out")
     recording_bytes: int | None = Field(description="size of the recording; None when none was written")

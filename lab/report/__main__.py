@@ -2,13 +2,15 @@
 
     python -m lab.report reports/short_disappearance/run.mcap --out reports/short_disappearance/
     python -m lab.report a.mcap b.mcap --out reports/     # one sub-folder per recording
-    # (named after the file, or after its folder for .../<scenario>/run.mcap)
+    # (named after the file, or after its folder for .../<scenario>/run.mcap; a folder
+    # <scenario>-seed<N> draws the scenario's map)
 """
 
 from __future__ import annotations
 
 import argparse
 import logging
+import re
 import sys
 from pathlib import Path
 
@@ -17,7 +19,7 @@ from pydantic import BaseModel, ConfigDict, Field
 from lab.report.build import build_report
 from lab.report.loading import UnusableRecording, check_usable
 from lab.report.metrics import Metrics, MetricSettings
-from lab.report.table import markdown_table
+from lab.report.table import markdown_table, runs_table
 from services.pose.routemap import MapOutline
 from shared.cli import add_model_arguments, model_flags, model_from_args
 from shared.geometry import CameraMount, kinect_intrinsics
@@ -46,6 +48,9 @@ def build_parser() -> argparse.ArgumentParser:
                         help="the motion service's follow distance, m (default %(default)s)")
     parser.add_argument("--robot-pose-key", action="append", default=[],
                         help="robot poses from this key only (default: every robot_pose channel)")
+    parser.add_argument("--table", choices=("metrics", "runs"), default="metrics",
+                        help="stdout: one column per recording with every metric (default), or one row per "
+                             "recording with the goals every scenario judges (for many runs)")
     parser.add_argument("--log-level", default="INFO")
     add_model_arguments(parser, CameraModel, "HF_REPORT", title="camera")
     return parser
@@ -82,14 +87,14 @@ def main(argv: list[str] | None = None) -> int:
         if name in results:
             name = f"{name}-{len(results)}"
         out = args.out if len(args.recordings) == 1 else args.out / name
-        outline = fixed_outline if args.map else scenario_outline(name)
+        outline = fixed_outline if args.map else scenario_outline(re.sub(r"-seed\d+$", "", name))
         try:
             results[name] = build_report(recording, out, settings, outline, name, tuple(args.robot_pose_key))
         except UnusableRecording as error:
             log.error("report: %s", error)
             return 2
         log.info("report: wrote %s", out)
-    sys.stdout.write(markdown_table(results))
+    sys.stdout.write(runs_table(results) if args.table == "runs" else markdown_table(results))
     return 0
 
 

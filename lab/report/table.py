@@ -1,4 +1,4 @@
-"""The metrics as a Markdown table (one column per scenario), with the goals checked."""
+"""The metrics as Markdown tables, with the goals checked: one column per run, or one row per run."""
 
 from __future__ import annotations
 
@@ -54,4 +54,34 @@ def markdown_table(by_scenario: Mapping[str, Metrics]) -> str:
     lines = ["| metric | " + " | ".join(names) + " |", "|---|" + "---|" * len(names)]
     for label, cell in ROWS:
         lines.append(f"| {label} | " + " | ".join(cell(by_scenario[n]) for n in names) + " |")
+    return "\n".join(lines) + "\n"
+
+
+def _worst(values: tuple[float | None, ...]) -> str:
+    """The slowest of a run's events ("never" if one never happened; "none" without events)."""
+    if not values:
+        return "none"
+    return "never" if any(v is None for v in values) else f"{max(v for v in values if v is not None):.2f}"
+
+
+RUN_COLUMNS: list[tuple[str, Callable[[Metrics], str]]] = [
+    ("on a non-target, s (0)", lambda m: _num(m.time_following_non_target_s)),
+    ("collisions / contact, s (0)",
+     lambda m: "n/a" if m.collisions is None else f"{m.collisions} / {_num(m.contact_s)}"),
+    ("FollowBench", lambda m: "n/a" if m.followbench_success is None else ("yes" if m.followbench_success else "NO")),
+    ("distance error median while she is no faster than the base, m (<= 0.2)",
+     lambda m: _num(m.distance_error_reachable_median_m)),
+    ("slowest stop after she vanished, s (<= 0.5)", lambda m: _worst(m.stop_after_vanish_s)),
+    ("slowest following again after her return, s (<= 3)", lambda m: _worst(m.follow_after_return_s)),
+    ("her longest spell out of view, s", lambda m: _num(m.longest_out_of_view_s, digits=1)),
+    ("frame-to-command latency median, ms (<= 40)", lambda m: _num(m.latency_median_ms, digits=1)),
+]
+
+
+def runs_table(by_run: Mapping[str, Metrics]) -> str:
+    """One row per run (many scenarios and seeds), the columns the goals of every scenario judge."""
+    lines = ["| run | " + " | ".join(label for label, _ in RUN_COLUMNS) + " |",
+             "|---|" + "---|" * len(RUN_COLUMNS)]
+    for name, metrics in by_run.items():
+        lines.append(f"| {name} | " + " | ".join(cell(metrics) for _, cell in RUN_COLUMNS) + " |")
     return "\n".join(lines) + "\n"

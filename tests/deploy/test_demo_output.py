@@ -71,11 +71,12 @@ def test_disk_use_counts_files_of_folders_and_files(tmp_path: Path) -> None:
 
 def test_run_demo_prints_one_line_per_scenario_then_disk_use_then_table_last(
         tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]) -> None:
-    settings = demo.DemoSettings(scenarios=("a", "b"), report_dir=tmp_path, seed=1, port=None,
+    settings = demo.DemoSettings(scenarios=("a", "b"), report_dir=tmp_path, seeds=(1,), port=None,
                                  pacing="lockstep", launcher_timeout_s=10)
 
-    def fake_scenario(settings: demo.DemoSettings, scenario: str) -> tuple[ScenarioOutcome, Path]:
-        folder = settings.report_dir / scenario
+    def fake_scenario(settings: demo.DemoSettings, scenario: str, seed: int, name: str) \
+            -> tuple[ScenarioOutcome, Path]:
+        folder = settings.report_dir / name
         folder.mkdir()
         (folder / "recording.mcap").write_bytes(b"r" * 1500)
         (folder / "services.log").write_text("[tracker] many lines the terminal must not see\n")
@@ -95,13 +96,13 @@ def test_run_demo_prints_one_line_per_scenario_then_disk_use_then_table_last(
 def test_a_failed_scenario_stops_the_demo_and_shows_the_end_of_its_log(
         tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str],
         caplog: pytest.LogCaptureFixture) -> None:
-    settings = demo.DemoSettings(scenarios=("a", "b"), report_dir=tmp_path, seed=1, port=None,
+    settings = demo.DemoSettings(scenarios=("a", "b"), report_dir=tmp_path, seeds=(1,), port=None,
                                  pacing="lockstep", launcher_timeout_s=10)
     log = tmp_path / "services.log"
     log.write_text("".join(f"line {i}\n" for i in range(40)) + "ERROR tracker crashed\n")
     monkeypatch.setattr(demo, "run_scenario",
-                        lambda settings, scenario: (outcome(scenario, None, 1).model_copy(update={"log": log}),
-                                                    tmp_path / "none.mcap"))
+                        lambda settings, scenario, seed, name: (
+                            outcome(name, None, 1).model_copy(update={"log": log}), tmp_path / "none.mcap"))
     monkeypatch.setattr(demo, "build_reports", lambda *_: pytest.fail("no report after a failure"))
     assert demo.run_demo(settings) == 1
     out = capsys.readouterr().out
@@ -118,6 +119,58 @@ def test_show_logs_flag_and_the_existing_flags_parse(monkeypatch: pytest.MonkeyP
     assert seen[0].show_logs and seen[0].view and seen[0].log_file("distractor") is None
     assert demo.main([]) == 0
     assert not seen[1].show_logs and seen[1].log_file("a") == Path("reports/a/services.log")
+    assert seen[1].seeds == (1,) and seen[1].jobs == 1 and seen[1].runs()[0] == (seen[1].scenarios[0], 1,
+                                                                                 seen[1].scenarios[0])
+
+
+def test_all_scenarios_several_seeds_and_jobs(monkeypatch: pytest.MonkeyPatch) -> None:
+    from services.sim.scenarios import ALL_SCENARIOS
+
+    seen: list[demo.DemoSettings] = []
+    monkeypatch.setattr(demo, "run_demo", lambda settings: seen.append(settings) or 0)
+    assert demo.main(["--scenario", "all", "--seed", "1", "--seed", "2", "--jobs", "2"]) == 0
+    runs = seen[0].runs()
+    assert len(runs) == 2 * len(ALL_SCENARIOS) and seen[0].jobs == 2
+    assert runs[:2] == [(sorted(ALL_SCENARIOS)[0], 1, f"{sorted(ALL_SCENARIOS)[0]}-seed1"),
+                        (sorted(ALL_SCENARIOS)[0], 2, f"{sorted(ALL_SCENARIOS)[0]}-seed2")]
+
+
+@pytest.mark.parametrize("flags", [["--pacing", "realtime"], ["--port", "7447"], ["--view"], ["--show-logs"]])
+def test_jobs_refuse_what_would_make_runs_disturb_each_other(
+        flags: list[str], capsys: pytest.CaptureFixture[str]) -> None:
+    with pytest.raises(SystemExit) as exit_:
+        demo.main(["--jobs", "2", *flags])
+    assert exit_.value.code == 2 and "--jobs > 1 needs lockstep" in capsys.readouterr().err
+
+
+def test_runs_at_a_time_are_printed_as_they_finish_and_reported_in_order(
+        tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]) -> None:
+    import threading
+    import time
+
+    settings = demo.DemoSettings(scenarios=("a", "b", "c"), report_dir=tmp_path, seeds=(1, 2), port=None,
+                                 pacing="lockstep", launcher_timeout_s=10, jobs=2)
+    lock, running, most = threading.Lock(), [0], [0]
+
+    def fake_scenario(settings: demo.DemoSettings, scenario: str, seed: int, name: str) \
+            -> tuple[ScenarioOutcome, Path]:
+        with lock:
+            running[0] += 1
+            most[0] = max(most[0], running[0])
+        time.sleep(0.05 if name != "a-seed1" else 0.6)  # the first run finishes last
+        with lock:
+            running[0] -= 1
+        (settings.report_dir / name).mkdir()
+        (settings.report_dir / name / "recording.mcap").write_bytes(b"r")
+        return outcome(name, size=1), settings.report_dir / name / "recording.mcap"
+
+    asked: list[list[Path]] = []
+    monkeypatch.setattr(demo, "run_scenario", fake_scenario)
+    monkeypatch.setattr(demo, "build_reports", lambda settings, recordings: (asked.append(recordings), (0, TABLE))[1])
+    assert demo.run_demo(settings) == 0
+    assert most[0] == 2
+    assert [r.parent.name for r in asked[0]] == ["a-seed1", "a-seed2", "b-seed1", "b-seed2", "c-seed1", "c-seed2"]
+    assert capsys.readouterr().out.splitlines()[5].split()[1] == "a-seed1"  # printed as it finished
 
 
 def test_a_launch_that_overruns_is_stopped_with_sigterm_and_reported_as_timed_out(tmp_path: Path) -> None:
@@ -131,3 +184,18 @@ def test_a_launch_that_overruns_is_stopped_with_sigterm_and_reported_as_timed_ou
     with log.open("w") as target:
         assert demo._launch([sys.executable, "-c", script], 3.0, target) is None
     assert "stopping everything" in log.read_text()  # the launcher was asked to stop its services
+
+
+def test_more_than_five_runs_ask_the_report_for_one_row_per_run(
+        tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    commands: list[list[str]] = []
+
+    class Completed:
+        returncode, stdout = 0, TABLE
+
+    monkeypatch.setattr(demo.subprocess, "run", lambda command, **_: commands.append(command) or Completed())
+    settings = demo.DemoSettings(scenarios=("a",), report_dir=tmp_path, seeds=(1,), port=None,
+                                 pacing="lockstep", launcher_timeout_s=10)
+    for count in (demo.RUNS_TABLE_AFTER, demo.RUNS_TABLE_AFTER + 1):
+        demo.build_reports(settings, [tmp_path / f"r{i}" / "recording.mcap" for i in range(count)])
+    assert [c[c.index("--table") + 1] for c in commands] == ["metrics", "runs"]

@@ -128,3 +128,17 @@ def test_a_target_mostly_outside_the_image_has_not_vanished() -> None:
 
     assert visibility_events(run(0.2), s) == ([], [])  # too close: only the torso in the image
     assert visibility_events(run(0.05), s) == ([int(5e8)], [int(15e8)])  # hidden behind the pillar
+
+
+def test_the_runs_table_has_a_row_per_run_with_the_worst_event_of_each() -> None:
+    from lab.report.table import RUN_COLUMNS, runs_table
+
+    truth, tracks, commands, frames = scripted_run()
+    m = compute_metrics(truth, tracks, commands, frames, MetricSettings())
+    never = compute_metrics(truth, tracks, [c for c in commands if c.log_ns < 2e9 + VANISH * 1e9], frames)
+    lines = runs_table({"a-seed1": m, "a-seed2": never}).splitlines()
+    assert len(lines) == 4 and all(line.count("|") == len(RUN_COLUMNS) + 2 for line in lines)
+    first = [cell.strip() for cell in lines[2].split("|")[1:-1]]
+    assert first[0] == "a-seed1" and first[1] == f"{m.time_following_non_target_s:.2f}"
+    assert first[5] == f"{m.stop_after_vanish_s[0]:.2f}" and first[6] == f"{m.follow_after_return_s[0]:.2f}"
+    assert [cell.strip() for cell in lines[3].split("|")[1:-1]][5:7] == ["never", "never"]
