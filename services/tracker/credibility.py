@@ -176,6 +176,8 @@ class Assessment(BaseModel):
     previous_pl: PersonLost = Field(description="PL before this frame")
     inconsistent: bool = Field(default=False, description="the sighting failed the motion-consistency test")
     suspicious: bool = Field(default=False, description="a nearer surface overlaps the box: do not learn")
+    reason: str = Field(default="", description="which rule changed PL on this frame, with its values "
+                        "(empty when PL did not change): what the tracker logs, to trace a loss")
 
     @property
     def changed(self) -> bool:
@@ -269,7 +271,7 @@ class Credibility:
         if sighting is not None and s.consistency.enabled and self.pl == 0:
             verdict = self.consistency.check(sighting, stamp_s)
             inconsistent, suspicious = not verdict.consistent, verdict.suspicious
-        previous = self.pl
+        previous, reason = self.pl, ""
         warming = self.n_seen < s.warmup_frames
         low = not warming and psr_value < self.psr_aver * s.w_min
         high = not warming and psr_value > self.psr_aver * s.w_max
@@ -294,6 +296,7 @@ class Credibility:
             paper_rule = self._low_run >= s.k_low and (suspect or self._jumped_since_ref)
             unlocked = low and stamp_s - self._locked_stamp_s > s.max_low_s
             if paper_rule or unlocked or self._jump_run >= s.k_jump or inconsistent:
+                reason = _why_lost(paper_rule, unlocked, self._jump_run >= s.k_jump, inconsistent)
                 self.pl = 1
                 self.consistency.reset()
                 self._lost_since_s = stamp_s
@@ -304,18 +307,34 @@ class Credibility:
             may_recover = self.pl == 1 or s.recover_from_lost_on_psr
             self._high_run = self._high_run + 1 if high and agrees and may_recover else 0
             if self._high_run >= s.k_recover:
+                reason = f"recovered: {self._high_run} high frames with the depth agreeing"
                 self.pl = 0
                 self._low_run = self._jump_run = 0
                 self._locked_stamp_s = stamp_s
                 if depth_m is not None and _valid(depth_m):
                     self._set_reference(depth_m, stamp_s)
             elif self.pl == 1 and stamp_s - self._lost_since_s > s.t_lost_s:
+                reason = f"lost: PL 1 for {stamp_s - self._lost_since_s:.2f} s > t_lost_s {s.t_lost_s:g}"
                 self.pl = 2
         return Assessment(
             psr=psr_value, psr_aver=self.psr_aver, pl=self.pl, low=low, high=high,
             depth_suspect=suspect, depth_jumped=jumped, previous_pl=previous,
             inconsistent=inconsistent, suspicious=suspicious,
+            reason=self._values(reason, psr_value, depth_m) if reason else "",
         )
+
+    def _values(self, reason: str, psr_value: float, depth_m: float | None) -> str:
+        ref = "-" if self._ref_depth_m is None else f"{self._ref_depth_m:.2f}"
+        depth = "none" if depth_m is None else f"{depth_m:.2f}"
+        return (f"{reason} (psr {psr_value:.2f}, psr_aver {self.psr_aver:.2f}, depth {depth} m, "
+                f"reference {ref} m, low run {self._low_run}, jump run {self._jump_run})")
+
+
+def _why_lost(paper_rule: bool, unlocked: bool, jump_run: bool, inconsistent: bool) -> str:
+    rules = [name for fired, name in ((paper_rule, "psr-low with the depth jumped or invalid (paper)"),
+                                      (unlocked, "psr-low past max_low_s"), (jump_run, "depth jumped k_jump frames"),
+                                      (inconsistent, "motion inconsistent")) if fired]
+    return "not credible: " + " + ".join(rules)
 
 
 def _valid(depth_m: float) -> bool:

@@ -170,7 +170,7 @@ class Following:
         depth_m = self._depth(box, depth, depth_scale)
         assessment = Assessment(psr=0.0, psr_aver=0.0, pl=0, low=False, high=False,
                                 depth_suspect=depth_m is None or depth_m < 0, depth_jumped=False,
-                                previous_pl=previous_pl)
+                                previous_pl=previous_pl, reason=f"re-initialised on a new box (track {self.track_id})")
         return FrameVerdict(track_id=self.track_id, box=box,
                             depth_m=INVALID_DEPTH if depth_m is None else depth_m,
                             assessment=assessment, learned=True)

@@ -47,6 +47,7 @@ import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 from services.tracker.following import BoxXYWH, Following, FrameVerdict
+from services.tracker.pl_log import PLChangeLog
 from shared.frame_gate import FrameGate, FrameLimits
 from shared.freshness import CaptureClock, FreshnessSettings
 from shared.plausibility import BoxLimits, Implausible, Rejections, check_box
@@ -134,6 +135,7 @@ class TrackerService:
         self.rejections = Rejections(rt.counters, log)
         self._gate = FrameGate(settings.frames)
         self._frame_clock = CaptureClock(settings.freshness)
+        self._pl_log = PLChangeLog(log)
         self._stack = ExitStack()
         if settings.init_box is not None:
             x, y, w, h = settings.init_box
@@ -324,7 +326,7 @@ class TrackerService:
             verdict = self.following.step(frame.rgb, frame.stamp_ns / 1e9, frame.depth,
                                           frame.intrinsics.depth_scale, (frame.intrinsics.fx, frame.intrinsics.cx))
         if verdict.assessment.changed:
-            log.info("frame %d: PL %d -> %d", frame.seq, verdict.assessment.previous_pl, verdict.assessment.pl)
+            self._pl_log.changed(frame.seq, verdict.assessment, self._clock())
             self.rt.set_state("running", f"tracking (track {verdict.track_id}), PL {verdict.assessment.pl}")
         return self._publish(frame, verdict, received_s)
 
