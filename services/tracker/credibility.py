@@ -29,6 +29,10 @@ never fires (docs/credibility.md, finding 11). A jumped depth never becomes the 
 Nor does a low PSR at a steady depth stay deformation for ever: ``max_low_s`` after the last
 high-credibility frame, a low frame gives PL 1.
 
+A gap between frames longer than ``t_lost_s`` (the stream stopped: a router restart, a frozen
+camera) is time she was not seen: when the frames after it are not credible, PL 2 follows on the
+next frame rather than ``t_lost_s`` later (``frame_gap_is_lost``, issue 14).
+
 Motion consistency (``services.tracker.credibility_motion``, issue 19): given a ``Sighting`` of
 the frame (bearing and depth of the box, the share of it a nearer surface covers), a sighting
 that a constant-velocity prediction of her bearing and depth cannot explain gives PL 1 at once,
@@ -96,6 +100,14 @@ class CredibilitySettings(BaseModel):
         "much per second since the last credible depth, for at most t_lost_s",
     )
 
+    frame_gap_is_lost: bool = Field(
+        default=True,
+        description="count a gap between frames longer than t_lost_s (the stream stopped: a router restart, "
+        "a frozen camera) as time she was not seen: if the frames after it are not credible, PL 1 turns "
+        "into PL 2 on the next frame instead of t_lost_s later. Issue 14: after a 5 s router outage the "
+        "box was on the background at once and re-id waited 1 s more for PL 2 (SIGSTOP router: following "
+        "again 3.16 s after the restart, of which 1.0 s this wait)",
+    )
     freeze_aver_when_lost: bool = Field(
         default=True,
         description="leave PSR_Aver unchanged while PL >= 1. Eq. (2) alone would let the average "
@@ -207,6 +219,8 @@ class Credibility:
         self._jumped_since_ref = False
         self._jump_run = 0
         self._locked_stamp_s = -math.inf
+        self._last_stamp_s: float | None = None
+        self._unseen_since_s: float | None = None   # the last frame before a gap > t_lost_s
 
     @property
     def reference_depth_m(self) -> float | None:
@@ -272,6 +286,9 @@ class Credibility:
             verdict = self.consistency.check(sighting, stamp_s)
             inconsistent, suspicious = not verdict.consistent, verdict.suspicious
         previous, reason = self.pl, ""
+        if s.frame_gap_is_lost and self._last_stamp_s is not None and stamp_s - self._last_stamp_s > s.t_lost_s:
+            self._unseen_since_s = self._last_stamp_s if self._unseen_since_s is None else self._unseen_since_s
+        self._last_stamp_s = stamp_s
         warming = self.n_seen < s.warmup_frames
         low = not warming and psr_value < self.psr_aver * s.w_min
         high = not warming and psr_value > self.psr_aver * s.w_max
@@ -293,13 +310,14 @@ class Credibility:
             self._jump_run = self._jump_run + 1 if jumped and not warming else 0
             if warming or (high and not jumped):
                 self._locked_stamp_s = stamp_s
+                self._unseen_since_s = None
             paper_rule = self._low_run >= s.k_low and (suspect or self._jumped_since_ref)
             unlocked = low and stamp_s - self._locked_stamp_s > s.max_low_s
             if paper_rule or unlocked or self._jump_run >= s.k_jump or inconsistent:
                 reason = _why_lost(paper_rule, unlocked, self._jump_run >= s.k_jump, inconsistent)
                 self.pl = 1
                 self.consistency.reset()
-                self._lost_since_s = stamp_s
+                self._lost_since_s = stamp_s if self._unseen_since_s is None else self._unseen_since_s
                 self._high_run = 0
             elif not low and not suspicious and depth_m is not None and _valid(depth_m) and (warming or not suspect):
                 self._set_reference(depth_m, stamp_s)
@@ -314,7 +332,7 @@ class Credibility:
                 if depth_m is not None and _valid(depth_m):
                     self._set_reference(depth_m, stamp_s)
             elif self.pl == 1 and stamp_s - self._lost_since_s > s.t_lost_s:
-                reason = f"lost: PL 1 for {stamp_s - self._lost_since_s:.2f} s > t_lost_s {s.t_lost_s:g}"
+                reason = f"lost: not credible for {stamp_s - self._lost_since_s:.2f} s > t_lost_s {s.t_lost_s:g}"
                 self.pl = 2
         return Assessment(
             psr=psr_value, psr_aver=self.psr_aver, pl=self.pl, low=low, high=high,

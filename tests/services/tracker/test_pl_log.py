@@ -33,7 +33,7 @@ def test_each_rule_names_itself_with_its_values() -> None:
 def test_loss_and_recovery_are_named() -> None:
     changes = _changes(warmed(), [(4.0, None)] * 14, t0=1.0)
     assert [(a.previous_pl, a.pl) for a in changes] == [(0, 1), (1, 2)]
-    assert changes[1].reason.startswith("lost: PL 1 for 1.1")
+    assert changes[1].reason.startswith("lost: not credible for 1.1")
     cred = Credibility(SCRIPT.model_copy(update={"recover_from_lost_on_psr": False}))
     _changes(cred, [(10.0, None)] * 3 + [(4.0, None)] * 2)
     back = _changes(cred, [(10.0, None)] * 2)
