@@ -161,6 +161,11 @@ class TrackerService:
 
     # --- inits ---------------------------------------------------------------------------------------
     def _queue_init(self, init: TargetInit) -> None:
+        """Make ``init`` the pending one; an implausible box for the known image is refused here,
+        so it cannot displace a good init still waiting for its frame (issue 14: the bad-input
+        attack sends three forged inits every 60 ms; each used to replace the pending one)."""
+        if self._image_size is not None and not self._plausible_init(init, self._image_size):
+            return
         with self._lock:
             self._pending = _PendingInit(init=init, queued_s=self._clock())
         log.info("init queued from %s: box %s for frame %d", init.source, init.box, init.frame_seq)

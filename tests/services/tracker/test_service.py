@@ -265,3 +265,18 @@ def test_identity_checks_failed_gives_pl1_at_once_mismatch_pl2_and_no_learning()
             h.send(seq)
         assert all(t.pl == 2 and not t.learned for t in h.tracks[-6:])
         assert h.service.identity_failures == 2
+
+
+def test_a_forged_init_does_not_displace_a_good_one_waiting_for_its_frame() -> None:
+    """Issue 14: implausible inits are refused when they arrive, so a flood of them while re-id's
+    init waits for its frame leaves that init pending."""
+    with harness([10.0]) as h:
+        h.send(0)
+        inits = h.bus.publisher(h.bus.keys.target_init)
+        inits.put(init(3, source="reid"))
+        inits.put(init(3, Box(x=100.0, y=100.0, w=0.001, h=0.001), source="reid"))
+        inits.put(init(3, Box(x=1e6, y=1e6, w=50.0, h=100.0), source="reid"))
+        assert h.send(1) is None and h.send(2) is None
+        track = h.send(3)
+        assert track is not None and track.frame_seq == 3 and track.box == BOX
+        assert h.service.rejections.count("box-too-small") == 1 and h.service.rejections.count("box-off-image") == 1
