@@ -1,8 +1,8 @@
 """The bad-input suite on the real process graph: every key attacked while the robot follows.
 
 ``deploy.launcher up sim`` runs the router, tracker, re-id, motion, pose and monitor as processes;
-the simulator (real time) is the camera and the base. Once the robot follows, an in-test Zenoh
-client sends, for a few seconds, on *every* key of ``shared.keys``: garbage, truncations and
+the simulator (real time, ``face_to_face``) is the camera and the base. Once the robot follows,
+an in-test Zenoh client sends, for a few seconds, on *every* key of ``shared.keys``: garbage, truncations and
 NaN/inf payloads, and schema-valid implausible values -- 64x48 frames, 0.001 px / 1e308 px /
 off-image boxes (``reid/init``, ``reid/reacquired``, the ``tracker/init`` and ``reid/enrol``
 queryables), tracks 1e6 px off the image or 1e308 m deep, NaN and 1e308 poses, commands of 1e9 and
@@ -79,15 +79,27 @@ def samples(now_ns: int, seq: int) -> dict[str, list]:
     }
 
 
+def _keep_logs(workdir: Path, launcher: str, sim: str) -> None:
+    """The processes' output beside the run's other files, to read a failure by."""
+    (workdir / "launcher.log").write_text(launcher)
+    (workdir / "sim.log").write_text(sim)
+
+
 def health_kinds(health: Health) -> dict[str, int]:
     return {kind: int(n) for kind, n in re.findall(r"([a-z-]+)=(\d+)", health.detail)}
 
 
 def test_every_key_under_bad_input_while_following(free_port: int, tmp_path: Path) -> None:
     with running_graph(free_port, tmp_path) as (graph, watch):
-        with graph.sim("long_disappearance", "--duration-s", "30") as sim:
-            assert watch.wait_for_command(follows, timeout=90.0, after=0.0) is not None, \
-                f"the robot never followed:\n{graph.output()[-3000:]}"
+        # face_to_face: she stays ~1.2 m away. The guard holds the base at zero through the attack and
+        # 1 s after it (a second command source). In long_disappearance she walked on at 0.85 m/s
+        # meanwhile; in 2 of 5 runs she was then past the 4.5 m depth range, and a credible track
+        # without a depth gives no command (stopped-lost): the test measured where she had walked
+        # to by then, not the recovery from the attack
+        with graph.sim("face_to_face", "--duration-s", "30") as sim:
+            if watch.wait_for_command(follows, timeout=90.0, after=0.0) is None:
+                _keep_logs(tmp_path, graph.output(), sim.output())
+                pytest.fail(f"the robot never followed (logs in {tmp_path}):\n{graph.output()[-3000:]}")
             intruder = ZenohBus(BusSettings(mode="client", connect=(graph.endpoint,), robot_id=graph.robot_id))
             healths: dict[str, Health] = {}
             lock = threading.Lock()
@@ -148,8 +160,10 @@ def test_every_key_under_bad_input_while_following(free_port: int, tmp_path: Pat
                 time.sleep(2.5)   # two Health periods
                 with lock:
                     final = dict(healths)
-            assert sim.process.poll() is None, f"the simulator died:\n{sim.output()[-3000:]}"
+            sim_output = sim.output()
+            assert sim.process.poll() is None, f"the simulator died:\n{sim_output[-3000:]}"
         output = graph.output()
+    _keep_logs(tmp_path, output, sim_output)
 
     for name in SERVICES:
         assert f"started {name} (pid" in output and output.count(f"started {name} (pid") == 1, \
@@ -173,4 +187,6 @@ def test_every_key_under_bad_input_while_following(free_port: int, tmp_path: Pat
     assert {"pose-not-finite", "pose-out-of-bounds"} & set(pose), final["pose"].detail
     reid = health_kinds(final["reid"])
     assert reid.get("frame-too-small", 0) >= 1 and "box-huge" in reid, final["reid"].detail
-    assert resumed is not None, "the robot did not follow again after the attack"
+    story = "\n".join(line for line in output.splitlines()
+                      if re.search(r"\[(tracker|reid)\].*(: PL \d -> \d|init queued|found the|restarted)", line))
+    assert resumed is not None, f"the robot did not follow again after the attack (logs in {tmp_path}):\n{story}"
