@@ -29,6 +29,10 @@ never fires (docs/credibility.md, finding 11). A jumped depth never becomes the 
 Nor does a low PSR at a steady depth stay deformation for ever: ``max_low_s`` after the last
 high-credibility frame, a low frame gives PL 1.
 
+A gap between frames longer than ``t_lost_s`` (the stream stopped: a router restart, a frozen
+camera) is time she was not seen: when the frames after it are not credible, PL 2 follows on the
+next frame rather than ``t_lost_s`` later (``frame_gap_is_lost``, issue 14).
+
 Motion consistency (``services.tracker.credibility_motion``, issue 19): given a ``Sighting`` of
 the frame (bearing and depth of the box, the share of it a nearer surface covers), a sighting
 that a constant-velocity prediction of her bearing and depth cannot explain gives PL 1 at once,
@@ -96,6 +100,14 @@ class CredibilitySettings(BaseModel):
         "much per second since the last credible depth, for at most t_lost_s",
     )
 
+    frame_gap_is_lost: bool = Field(
+        default=True,
+        description="count a gap between frames longer than t_lost_s (the stream stopped: a router restart, "
+        "a frozen camera) as time she was not seen: if the frames after it are not credible, PL 1 turns "
+        "into PL 2 on the next frame instead of t_lost_s later. Issue 14: after a 5 s router outage the "
+        "box was on the background at once and re-id waited 1 s more for PL 2 (SIGSTOP router: following "
+        "again 3.16 s after the restart, of which 1.0 s this wait)",
+    )
     freeze_aver_when_lost: bool = Field(
         default=True,
         description="leave PSR_Aver unchanged while PL >= 1. Eq. (2) alone would let the average "
@@ -176,6 +188,8 @@ class Assessment(BaseModel):
     previous_pl: PersonLost = Field(description="PL before this frame")
     inconsistent: bool = Field(default=False, description="the sighting failed the motion-consistency test")
     suspicious: bool = Field(default=False, description="a nearer surface overlaps the box: do not learn")
+    reason: str = Field(default="", description="which rule changed PL on this frame, with its values "
+                        "(empty when PL did not change): what the tracker logs, to trace a loss")
 
     @property
     def changed(self) -> bool:
@@ -205,6 +219,8 @@ class Credibility:
         self._jumped_since_ref = False
         self._jump_run = 0
         self._locked_stamp_s = -math.inf
+        self._last_stamp_s: float | None = None
+        self._unseen_since_s: float | None = None   # the last frame before a gap > t_lost_s
 
     @property
     def reference_depth_m(self) -> float | None:
@@ -269,7 +285,10 @@ class Credibility:
         if sighting is not None and s.consistency.enabled and self.pl == 0:
             verdict = self.consistency.check(sighting, stamp_s)
             inconsistent, suspicious = not verdict.consistent, verdict.suspicious
-        previous = self.pl
+        previous, reason = self.pl, ""
+        if s.frame_gap_is_lost and self._last_stamp_s is not None and stamp_s - self._last_stamp_s > s.t_lost_s:
+            self._unseen_since_s = self._last_stamp_s if self._unseen_since_s is None else self._unseen_since_s
+        self._last_stamp_s = stamp_s
         warming = self.n_seen < s.warmup_frames
         low = not warming and psr_value < self.psr_aver * s.w_min
         high = not warming and psr_value > self.psr_aver * s.w_max
@@ -291,12 +310,14 @@ class Credibility:
             self._jump_run = self._jump_run + 1 if jumped and not warming else 0
             if warming or (high and not jumped):
                 self._locked_stamp_s = stamp_s
+                self._unseen_since_s = None
             paper_rule = self._low_run >= s.k_low and (suspect or self._jumped_since_ref)
             unlocked = low and stamp_s - self._locked_stamp_s > s.max_low_s
             if paper_rule or unlocked or self._jump_run >= s.k_jump or inconsistent:
+                reason = _why_lost(paper_rule, unlocked, self._jump_run >= s.k_jump, inconsistent)
                 self.pl = 1
                 self.consistency.reset()
-                self._lost_since_s = stamp_s
+                self._lost_since_s = stamp_s if self._unseen_since_s is None else self._unseen_since_s
                 self._high_run = 0
             elif not low and not suspicious and depth_m is not None and _valid(depth_m) and (warming or not suspect):
                 self._set_reference(depth_m, stamp_s)
@@ -304,18 +325,34 @@ class Credibility:
             may_recover = self.pl == 1 or s.recover_from_lost_on_psr
             self._high_run = self._high_run + 1 if high and agrees and may_recover else 0
             if self._high_run >= s.k_recover:
+                reason = f"recovered: {self._high_run} high frames with the depth agreeing"
                 self.pl = 0
                 self._low_run = self._jump_run = 0
                 self._locked_stamp_s = stamp_s
                 if depth_m is not None and _valid(depth_m):
                     self._set_reference(depth_m, stamp_s)
             elif self.pl == 1 and stamp_s - self._lost_since_s > s.t_lost_s:
+                reason = f"lost: not credible for {stamp_s - self._lost_since_s:.2f} s > t_lost_s {s.t_lost_s:g}"
                 self.pl = 2
         return Assessment(
             psr=psr_value, psr_aver=self.psr_aver, pl=self.pl, low=low, high=high,
             depth_suspect=suspect, depth_jumped=jumped, previous_pl=previous,
             inconsistent=inconsistent, suspicious=suspicious,
+            reason=self._values(reason, psr_value, depth_m) if reason else "",
         )
+
+    def _values(self, reason: str, psr_value: float, depth_m: float | None) -> str:
+        ref = "-" if self._ref_depth_m is None else f"{self._ref_depth_m:.2f}"
+        depth = "none" if depth_m is None else f"{depth_m:.2f}"
+        return (f"{reason} (psr {psr_value:.2f}, psr_aver {self.psr_aver:.2f}, depth {depth} m, "
+                f"reference {ref} m, low run {self._low_run}, jump run {self._jump_run})")
+
+
+def _why_lost(paper_rule: bool, unlocked: bool, jump_run: bool, inconsistent: bool) -> str:
+    rules = [name for fired, name in ((paper_rule, "psr-low with the depth jumped or invalid (paper)"),
+                                      (unlocked, "psr-low past max_low_s"), (jump_run, "depth jumped k_jump frames"),
+                                      (inconsistent, "motion inconsistent")) if fired]
+    return "not credible: " + " + ".join(rules)
 
 
 def _valid(depth_m: float) -> bool:
