@@ -59,6 +59,17 @@ def stopped(command: VelocityCommand) -> bool:
     return command.reason in STOP_REASONS and not moving(command)
 
 
+def braking(command: VelocityCommand, before: VelocityCommand | None) -> bool:
+    """A stop command that only slows the base: neither speed grows in size or changes sign
+    from ``before`` (the command received just before it; without one, only a standstill)."""
+    if command.reason not in STOP_REASONS:
+        return False
+    if before is None:
+        return not moving(command)
+    return all(abs(new) <= abs(old) + MOVING_EPS and new * old >= 0.0
+               for new, old in ((command.linear, before.linear), (command.angular, before.angular)))
+
+
 def gone(truth: GroundTruth) -> bool:
     return truth.target_box is None or truth.visible_fraction < GONE_FRACTION
 
@@ -137,6 +148,8 @@ class Frame:
     length_s: float
     truth: GroundTruth
     command: VelocityCommand | None
+    before: VelocityCommand | None = None
+    """the command received just before ``command``"""
 
 
 def commands_in_effect(truth: Sequence[tuple[float, GroundTruth]],
@@ -149,7 +162,8 @@ def commands_in_effect(truth: Sequence[tuple[float, GroundTruth]],
         i = bisect.bisect_left(arrivals, until) - 1
         now = g.stamp_ns / 1e9
         length = MAX_FRAME_S if k + 1 == len(truth) else min(truth[k + 1][1].stamp_ns / 1e9 - now, MAX_FRAME_S)
-        frames.append(Frame(now, max(length, 0.0), g, commands[i][1] if i >= 0 else None))
+        frames.append(Frame(now, max(length, 0.0), g, commands[i][1] if i >= 0 else None,
+                            commands[i - 1][1] if i >= 1 else None))
     return frames
 
 
@@ -197,8 +211,10 @@ class Judgement:
     """What the judge sees in one run (sim seconds)."""
 
     on_non_target_s: float
-    """commanded to move while the box lay on a bystander (:func:`box_subject`)"""
+    """commanded to move while the box lay on a bystander (:func:`box_subject`), braking apart"""
     on_non_target_examples: tuple[str, ...]
+    braking_on_non_target_s: float
+    """commanded to brake (:func:`braking`) while the box lay on a bystander: stopping, not following"""
     standing_in_view_s: float
     """commanded to stand (a stop reason) while she was in view"""
     longest_standing_in_view_s: float
@@ -220,7 +236,7 @@ def judge(truth: Sequence[tuple[float, GroundTruth]], tracks: Sequence[tuple[flo
     frames = commands_in_effect(truth, commands)
     track_at = {t.stamp_ns: t for _, t in tracks}
     truth_at = {g.stamp_ns: g for _, g in truth}   # a box is judged on the frame it was found in
-    wrong, examples = 0.0, list[str]()
+    wrong, brake, examples = 0.0, 0.0, list[str]()
     for f in frames:
         c = f.command
         track = None if c is None else track_at.get(c.stamp_ns)
@@ -228,6 +244,9 @@ def judge(truth: Sequence[tuple[float, GroundTruth]], tracks: Sequence[tuple[flo
             continue
         who = box_subject(track, truth_at.get(c.stamp_ns), mount)
         if who not in (None, "target", "background"):
+            if braking(c, f.before):
+                brake += f.length_s
+                continue
             wrong += f.length_s
             if len(examples) < 5:
                 examples.append(f"sim {f.time_s:.2f} s: box {track.box} (track of {c.stamp_ns / 1e9:.2f} s) "
@@ -244,7 +263,7 @@ def judge(truth: Sequence[tuple[float, GroundTruth]], tracks: Sequence[tuple[flo
     success = None if last is None else (last.bumps == 0 and last.contact_s == 0.0
                                          and longest_out <= FOLLOWBENCH_MAX_OUT_OF_VIEW_S)
     return Judgement(
-        on_non_target_s=wrong, on_non_target_examples=tuple(examples),
+        on_non_target_s=wrong, on_non_target_examples=tuple(examples), braking_on_non_target_s=brake,
         standing_in_view_s=sum(length for _, length in stand_spells),
         longest_standing_in_view_s=max((length for _, length in stand_spells), default=0.0),
         longest_out_of_view_s=longest_out, longest_out_outside_fov_s=outside,

@@ -31,7 +31,7 @@ import math
 from collections.abc import Callable
 from dataclasses import dataclass
 
-from lab.report.judge import Judgement, judge
+from lab.report.judge import Judgement, braking, judge
 from lab.report.metrics import moving
 from shared.schemas import GroundTruth, PersonState, VelocityCommand
 from tests.closed_loop.graph import Streams
@@ -213,7 +213,8 @@ class WrongFollowing:
 
 def following_non_target(streams: Streams) -> WrongFollowing:
     """Sim seconds the robot was commanded to move with its box on a non-target person (by the
-    visible pixels; by the projected outlines where the truth has no visible ids, wall seconds)."""
+    visible pixels; by the projected outlines where the truth has no visible ids, wall seconds);
+    braking commands (``lab.report.judge.braking``) are the robot stopping and do not count."""
     if streams.truth and all(g.visible_ids is not None for _, g in streams.truth):
         verdict = judge_run(streams)
         return WrongFollowing(verdict.on_non_target_s, verdict.on_non_target_examples)
@@ -221,8 +222,8 @@ def following_non_target(streams: Streams) -> WrongFollowing:
     track_at = {t.stamp_ns: t for _, t in streams.tracks}
     total, examples = 0.0, []
     commands = streams.commands
-    for (w, c), nxt in zip(commands, commands[1:] + [None]):
-        if not moving(c, MOVING_EPS):
+    for k, ((w, c), nxt) in enumerate(zip(commands, commands[1:] + [None])):
+        if not moving(c, MOVING_EPS) or braking(c, commands[k - 1][1] if k else None):
             continue
         track, truth = track_at.get(c.stamp_ns), truth_at.get(c.stamp_ns)
         if track is None or truth is None:

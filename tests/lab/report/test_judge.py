@@ -95,6 +95,33 @@ def test_time_on_a_bystander_is_sim_time_under_the_command_in_effect() -> None:
     assert judge(truths, tracks, stopped).on_non_target_s == 0.0
 
 
+def test_braking_on_him_is_stopping_but_a_moving_command_on_a_pl_0_track_on_him_counts() -> None:
+    """Motion's brake ramp after PL left 0 (stop reason, speed falling) is the robot stopping; a stop
+    reason whose speed grows, or a following command, on a box on him is following him."""
+    on_him, on_her = id_map({1: (280, 360)}), id_map({0: (280, 360)})
+    truths, tracks = [], []
+    for i in range(20):
+        truths.append((i * DT, truth(i, on_him if 10 <= i < 15 else on_her)))
+        tracks.append((i * DT + 0.01, track(i, 320, depth=0.85 if 10 <= i < 15 else 2.35)))
+
+    def run(plan: dict[int, tuple[float, str]]) -> tuple[float, float]:
+        default = {True: (0.7, "following"), False: (0.0, "stopped-lost")}
+        commands = [(i * DT + 0.02, command(i, *plan.get(i, default[i < 10]))) for i in range(20)]
+        verdict = judge(truths, tracks, commands)
+        return verdict.on_non_target_s, verdict.braking_on_non_target_s
+
+    ramp = {10: (0.37, "stopped-lost"), 11: (0.04, "stopped-lost")}
+    moving_s, braking_s = run(ramp)
+    assert moving_s == 0.0 and math.isclose(braking_s, 2 * DT, rel_tol=1e-6)
+    late = {10: (0.7, "limit"), 11: (0.37, "stopped-lost"), 12: (0.04, "stopped-lost")}   # one PL 0 frame on him
+    moving_s, braking_s = run(late)
+    assert math.isclose(moving_s, DT, rel_tol=1e-6) and math.isclose(braking_s, 2 * DT, rel_tol=1e-6)
+    speeding_up = {10: (0.37, "stopped-lost"), 11: (0.5, "stopped-lost")}                # not braking
+    assert math.isclose(run(speeding_up)[0], DT, rel_tol=1e-6)
+    reversing = {10: (0.37, "stopped-lost"), 11: (-0.1, "stopped-lost")}
+    assert math.isclose(run(reversing)[0], DT, rel_tol=1e-6)
+
+
 def test_standing_while_in_view_out_of_view_and_the_personal_zone() -> None:
     ids = id_map({0: (280, 360)})
     truths, commands = [], []
