@@ -9,7 +9,8 @@ prints the recorded tracks around it (PL, PSR / PSR_Aver, depth, learned, on who
 then replays the tracker offline on the recorded frames from the run's own start box and prints,
 per frame, what the credibility core decided from: low / jumped depth, the motion-consistency
 innovation in sigmas (bearing, depth), the share of the box a nearer surface covers and whether
-that made the sighting suspicious. The replay starts from the recorded init and runs the
+that made the sighting suspicious, and the share of its central region one covers (and how much
+that rose within ``centre_window_s``). The replay starts from the recorded init and runs the
 current code, so it is close to, not bit-identical with, the run (the count of frames whose PL
 or PSR differ from the recording is printed).
 """
@@ -101,7 +102,9 @@ def _replay(path: Path, recorded: dict[int, TargetTrack], lo_s: float, hi_s: flo
         seen = _seen.get(t)
         motion = "" if seen is None else (
             f"innovation {seen[1].bearing_sigmas:4.1f} / {seen[1].depth_sigmas:4.1f} sigma, nearer surface "
-            f"{seen[0].foreground:.2f} of the box{' SUSPICIOUS' if seen[1].suspicious else ''}")
+            f"{seen[0].foreground:.2f} of the box{' SUSPICIOUS' if seen[1].suspicious else ''}, "
+            f"{seen[0].centre_foreground:.2f} of its centre (+{seen[1].centre_rise:.2f})"
+            f"{'' if seen[1].consistent else ' INCONSISTENT'}")
         print(f"{t:6.3f} s frame {frame.seq} PL {a.pl} (run: {track.pl}) PSR {a.psr:5.1f}/{a.psr_aver:5.1f} "
               f"low {a.low:d} depth {verdict.depth_m:5.2f} jumped {a.depth_jumped:d} learned {verdict.learned:d} "
               f"{motion}")

@@ -15,15 +15,27 @@ e.g. a person passing in front) makes the sighting *suspicious*: the tracker doe
 the gate tightens to ``suspicious_gate_sigma`` and the sighting is not folded into the filter
 (the prediction stays on her track while the box may be sliding onto him: a depth that falls over
 three frames, 0.13 m then 0.25 m, fails the test on the second).
+
+A surface in front that newly covers ``centre_share`` of the box's *central region* (where the
+robust depth is read, :func:`central_foreground_share`) makes the sighting inconsistent at once:
+the box is being taken over. The robust depth is a median, so it stays hers until he covers half
+of that region, and by then the box centre is on him; his near edge can be as little as 0.1 m in
+front of her (a look-alike brushing past her), so neither the 0.2 m gap of the suspicion test nor
+the depth innovation sees that frame (docs/credibility.md, *the frame the box centre moves onto
+him*). "Newly": the share is compared with its least over the last ``centre_window_s`` of
+sightings, so something that stays in front of her (a backpack, seen from behind) is not news.
 """
 
 from __future__ import annotations
 
 import math
+from collections import deque
 from dataclasses import dataclass
 
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
+
+from services.tracker.depth import central_region
 
 
 class ConsistencySettings(BaseModel):
@@ -49,6 +61,20 @@ class ConsistencySettings(BaseModel):
         default=0.2, gt=0.0, description="pixels this much nearer than the target are a surface in front of her")
     foreground_share: float = Field(
         default=0.15, gt=0.0, le=1.0, description="a surface in front covering this share of the box: suspicious")
+    centre_gap_m: float = Field(
+        default=0.1, gt=0.0,
+        description="a reading this much nearer than her depth in the box's central region is a surface in front "
+                    "of her (her torso there curves away from the camera; a look-alike brushing past her shows "
+                    "his near edge 0.1 m in front of her, under foreground_gap_m)")
+    centre_share: float = Field(
+        default=0.25, gt=0.0, le=1.0,
+        description="a surface in front newly covering this share of the central region: inconsistent, PL 1 at "
+                    "once (the box is being taken over: on the first frame of the box centre on him the share was "
+                    "0.33-0.49, on her at most 0.27, lookalike_crossing seeds 1-6; docs/credibility.md)")
+    centre_window_s: float = Field(
+        default=1.0, gt=0.0,
+        description="the central share counts above its least over this many seconds of sightings (what stays "
+                    "in front of her, a backpack seen from behind, is not an occluder coming in)")
 
 
 def foreground_share(depth: np.ndarray, box: tuple[float, float, float, float], depth_scale: float,
@@ -68,14 +94,32 @@ def foreground_share(depth: np.ndarray, box: tuple[float, float, float, float], 
     return float(np.count_nonzero(near)) / metres.size
 
 
+def central_foreground_share(depth: np.ndarray, box: tuple[float, float, float, float], depth_scale: float,
+                             target_depth_m: float, gap_m: float, fraction: float, min_m: float = 0.3) -> float:
+    """Share of the box's central ``fraction`` (where :func:`services.tracker.depth.target_depth`
+    reads her depth) with a reading nearer than ``target_depth_m - gap_m`` (0 without a valid
+    target depth)."""
+    if not (math.isfinite(target_depth_m) and target_depth_m > 0):
+        return 0.0
+    region = central_region(box, depth.shape, fraction)
+    if region is None:
+        return 0.0
+    rows, cols = region
+    metres = depth[rows.start:rows.stop:2, cols.start:cols.stop:2].astype(np.float32) * np.float32(depth_scale)
+    near = (metres >= min_m) & (metres < target_depth_m - gap_m)
+    return float(np.count_nonzero(near)) / metres.size
+
+
 @dataclass(frozen=True)
 class Sighting:
     """Where the box puts her on this frame: bearing (rad, left positive) and depth (m, <= 0: none),
-    and the share of the box a nearer surface covers."""
+    the share of the box a nearer surface covers, and the share of its central region one covers
+    (:func:`central_foreground_share`)."""
 
     bearing_rad: float
     depth_m: float
     foreground: float = 0.0
+    centre_foreground: float = 0.0
 
 
 def bearing_of(u: float, cx: float, fx: float) -> float:
@@ -88,6 +132,8 @@ class ConsistencyVerdict:
     suspicious: bool
     bearing_sigmas: float
     depth_sigmas: float
+    centre_rise: float = 0.0
+    """the central foreground share above its least over ``centre_window_s``"""
 
 
 class _Axis:
@@ -125,6 +171,7 @@ class MotionConsistency:
         self._depth: _Axis | None = None
         self._stamp_s = 0.0
         self._seen = 0
+        self._centre: deque[tuple[float, float]] = deque()
 
     def check(self, sighting: Sighting, stamp_s: float) -> ConsistencyVerdict:
         """Test the sighting against the prediction; fold it in when consistent."""
@@ -134,6 +181,7 @@ class MotionConsistency:
         if self._bearing is None or dt > s.max_gap_s or dt < 0:
             self._start(sighting, stamp_s)
             return ConsistencyVerdict(True, suspicious, 0.0, 0.0)
+        rise = self._centre_rise(sighting.centre_foreground, stamp_s)
         gate = s.suspicious_gate_sigma if suspicious else s.gate_sigma
         predicted, sigma = self._bearing.predict(dt)
         bearing_sigmas = abs(sighting.bearing_rad - predicted) / sigma
@@ -142,7 +190,8 @@ class MotionConsistency:
         if has_depth and self._depth is not None:
             predicted, sigma = self._depth.predict(dt)
             depth_sigmas = abs(sighting.depth_m - predicted) / sigma
-        consistent = self._seen < s.settle_frames or (bearing_sigmas <= gate and depth_sigmas <= gate)
+        consistent = self._seen < s.settle_frames or (bearing_sigmas <= gate and depth_sigmas <= gate
+                                                      and rise < s.centre_share)
         if consistent and not (suspicious and self._seen >= s.settle_frames):
             # a suspicious sighting is tested but not believed: the prediction stays on her
             # track, so a box sliding onto someone in front drifts out of the gate frame by frame
@@ -154,7 +203,17 @@ class MotionConsistency:
                     self._depth.correct(sighting.depth_m)
             self._seen += 1
         self._stamp_s = stamp_s   # predicted to this frame either way
-        return ConsistencyVerdict(consistent, suspicious, bearing_sigmas, depth_sigmas)
+        return ConsistencyVerdict(consistent, suspicious, bearing_sigmas, depth_sigmas, rise)
+
+    def _centre_rise(self, share: float, stamp_s: float) -> float:
+        """``share`` above the least central share of the sightings of the last ``centre_window_s``
+        (then remembered itself)."""
+        window = self._centre
+        while window and window[0][0] < stamp_s - self.settings.centre_window_s:
+            window.popleft()
+        rise = share - min((v for _, v in window), default=share)
+        window.append((stamp_s, share))
+        return rise
 
     def _start(self, sighting: Sighting, stamp_s: float) -> None:
         s = self.settings
@@ -162,3 +221,4 @@ class MotionConsistency:
         self._depth = _Axis(sighting.depth_m, s.depth_accel_mps2, s.depth_noise_m) if sighting.depth_m > 0 else None
         self._stamp_s = stamp_s
         self._seen = 1
+        self._centre = deque([(stamp_s, sighting.centre_foreground)])

@@ -22,7 +22,7 @@ from services.tracker.credibility import (
     CredibilitySettings,
     psr,
 )
-from services.tracker.credibility_motion import Sighting, bearing_of, foreground_share
+from services.tracker.credibility_motion import Sighting, bearing_of, central_foreground_share, foreground_share
 from services.tracker.depth import INVALID_DEPTH, target_depth
 from shared.schemas import Box, TargetTrack
 
@@ -186,10 +186,14 @@ class Following:
         width = image.shape[1]
         fx, cx = focal if focal is not None else (width / (2.0 * DEFAULT_TAN_HALF_FOV), (width - 1) / 2.0)
         x, _, w, _ = box
-        gap = self.settings.credibility.consistency.foreground_gap_m
+        rules = self.settings.credibility.consistency
         target = -1.0 if depth_m is None else depth_m
-        front = 0.0 if depth is None else foreground_share(depth, box, depth_scale, target, gap)
-        return Sighting(bearing_of(x + w / 2.0, cx, fx), target, front)
+        if depth is None:
+            return Sighting(bearing_of(x + w / 2.0, cx, fx), target)
+        front = foreground_share(depth, box, depth_scale, target, rules.foreground_gap_m)
+        centre = central_foreground_share(depth, box, depth_scale, target, rules.centre_gap_m,
+                                          self.settings.credibility.depth.central_fraction)
+        return Sighting(bearing_of(x + w / 2.0, cx, fx), target, front, centre)
 
     def stop(self) -> None:
         self._tracker = None

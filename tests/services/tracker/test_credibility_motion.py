@@ -12,6 +12,7 @@ from services.tracker.credibility_motion import (
     MotionConsistency,
     Sighting,
     bearing_of,
+    central_foreground_share,
     foreground_share,
 )
 
@@ -106,3 +107,50 @@ def test_the_tracker_learns_no_frame_with_someone_in_front_of_the_box() -> None:
     verdicts = [following.step(IMAGE, 0.1 * i, d) for i, d in enumerate(frames)]
     assert [v.learned for v in verdicts] == [True] * 6 + [False] * 3 + [True] * 3
     assert all(v.assessment.pl == 0 for v in verdicts)
+
+
+def test_the_central_share_counts_only_what_is_in_front_of_her_where_her_depth_is_read() -> None:
+    depth = np.full((120, 160), 1100, np.uint16)
+    box = (40.0, 20.0, 40.0, 80.0)                     # central region: columns 50-70, rows 40-80
+    assert central_foreground_share(depth, box, 0.001, 1.1, SETTINGS.centre_gap_m, 0.5) == 0.0
+    depth[:, 60:80] = 1040                             # 0.06 m in front of her: her own body's relief
+    assert central_foreground_share(depth, box, 0.001, 1.1, SETTINGS.centre_gap_m, 0.5) == 0.0
+    depth[:, 60:80] = 980                              # his near side, 0.12 m in front of her
+    share = central_foreground_share(depth, box, 0.001, 1.1, SETTINGS.centre_gap_m, 0.5)
+    assert 0.45 < share < 0.55
+    assert foreground_share(depth, box, 0.001, 1.1, SETTINGS.foreground_gap_m) == 0.0   # under the 0.2 m gap
+    assert central_foreground_share(depth, box, 0.001, -1.0, SETTINGS.centre_gap_m, 0.5) == 0.0
+
+
+def test_a_surface_coming_in_front_of_the_box_centre_is_inconsistent_but_one_that_stays_is_not() -> None:
+    """Seed 3 of lookalike_crossing: her depth steady, his near side 0.1 m in front of her covers
+    0.10 then 0.31 of the central region; the depth innovation and the 0.2 m suspicion miss it."""
+    coming = [0.0] * 40 + [0.1, 0.31]
+    filt = MotionConsistency(SETTINGS)
+    result = [filt.check(Sighting(0.0, 1.08, 0.0, c), i * DT) for i, c in enumerate(coming)]
+    assert all(v.consistent for v in result[:41]) and not result[41].consistent
+    assert math.isclose(result[41].centre_rise, 0.31)
+    backpack = [0.4] * 60                                # seen from behind, in front of her all along
+    filt = MotionConsistency(SETTINGS)
+    assert all(filt.check(Sighting(0.0, 1.08, 0.0, c), i * DT).consistent for i, c in enumerate(backpack))
+    slow = [min(0.5, 0.005 * i) for i in range(100)]     # 0.15 per s: a door frame the robot turns past
+    filt = MotionConsistency(SETTINGS)
+    assert all(filt.check(Sighting(0.0, 1.08, 0.0, c), i * DT).consistent for i, c in enumerate(slow))
+
+
+def test_following_stops_on_the_frame_a_nearer_person_reaches_the_box_centre() -> None:
+    from services.tracker.following import Following, FollowingSettings
+    from tests.services.tracker.test_following import IMAGE, TrackerFactory
+
+    clear = np.full((120, 160), 1100, np.uint16)
+    box = (40.0, 30.0, 40.0, 60.0)                       # central region: columns 50-70
+    frames = [clear] * 8
+    for edge in (72, 66, 62):                            # his near side at 0.98 m slides in from the right
+        crossed = clear.copy()
+        crossed[:, edge:] = 980
+        frames.append(crossed)
+    following = Following(FollowingSettings(), TrackerFactory([10.0] * 20))
+    following.start(IMAGE, box, clear)
+    pls = [following.step(IMAGE, 0.033 * (i + 1), d).assessment.pl for i, d in enumerate(frames)]
+    # 0.2 of the centre at 66, 0.4 at 62 (her median depth still 1.1 m: only the new rule sees him)
+    assert pls == [0] * 10 + [1]
