@@ -69,8 +69,9 @@ class ConsistencySettings(BaseModel):
     centre_share: float = Field(
         default=0.25, gt=0.0, le=1.0,
         description="a surface in front newly covering this share of the central region: inconsistent, PL 1 at "
-                    "once (the box is being taken over: on the first frame of the box centre on him the share was "
-                    "0.33-0.49, on her at most 0.27, lookalike_crossing seeds 1-6; docs/credibility.md)")
+                    "once (the box is being taken over; lookalike_crossing seeds 1-6 replayed: 0.25-0.42 on the frame "
+                    "the box centre reached him or the one before, 0.03-0.25 on her the frame before; "
+                    "docs/credibility.md)")
     centre_window_s: float = Field(
         default=1.0, gt=0.0,
         description="the central share counts above its least over this many seconds of sightings (what stays "
