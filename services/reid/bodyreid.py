@@ -49,6 +49,14 @@ class BodyReidSettings(BaseModel):
                     "as the identity check's max_nose_offset) can veto: her own near-profile scores low, and "
                     "its veto also set the look-alike risk to her own body's score (0.99 in the fault suite's "
                     "face_to_face after a router hang), so no body match could pass again")
+    face_veto_min_px: float = Field(
+        40.0, gt=0,
+        description="only a face at least this wide (px) can veto: the search matches faces from 20 px "
+                    "(min_face_px), but simulated faces of 20-27 px scored 0.38-0.65 against their own "
+                    "gallery, and in the fault suite her own near-frontal face, a few metres off after a "
+                    "router outage, vetoed her body and set the look-alike risk to its score (0.95-0.98) in "
+                    "both whole runs of session 10, so no body match could pass again (about 2.5 m at the "
+                    "Kinect's 525 px focal length for a 0.15 m face)")
     min_track_overlap: float = Field(0.5, gt=0, le=1,
                                      description="refresh: share of the segment's upper-body box inside the track box")
     max_track_depth_m: float = Field(0.4, gt=0, description="refresh: segment within this of the track's depth")
@@ -151,15 +159,20 @@ class BodyReid:
         self._note_others(frame, [s for s in segments if s is not mine[0]])
         return True
 
+    def _vetoes(self, face: Face, similarity: float, segment: PersonSegment) -> bool:
+        """A face on the segment's head that is clearly not hers: low similarity, about frontal and
+        large enough for that verdict to hold (a veto also raises the look-alike risk for good)."""
+        s = self.settings
+        return (similarity < s.face_veto_below and face.box[2] >= s.face_veto_min_px and _on_head(face, segment)
+                and nose_offset(face.landmarks) <= s.face_veto_max_nose_offset)
+
     def search(self, frame: RGBDFrame, depth_m: np.ndarray | None, faces: list[tuple[Face, float]],
                now_s: float) -> BodyDecision:
         """One search at PL = 2; ``faces``: usable faces seen with their gallery similarity."""
         candidates = []
         for segment in self.segments(frame, depth_m):
             score = self.gallery.score(self.look(frame, segment))
-            vetoed = any(sim < self.settings.face_veto_below and _on_head(face, segment)
-                         and nose_offset(face.landmarks) <= self.settings.face_veto_max_nose_offset
-                         for face, sim in faces)
+            vetoed = any(self._vetoes(face, sim, segment) for face, sim in faces)
             if vetoed:
                 self.gallery.note_other(score)
             candidates.append((segment, score, vetoed))

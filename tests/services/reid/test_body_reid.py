@@ -146,12 +146,13 @@ def test_a_look_alike_alone_is_never_taken_for_her(tmp_path: Path, stored: Galle
         assert "body refused" in r.service.rt.health().detail
 
 
-def _face_on_her_head(studio: PeopleStudio, landmarks: np.ndarray) -> tuple[Face, np.ndarray]:
-    """A face that is not hers (UNIT[5]), on the back-turned target's head, with these landmarks."""
+def _face_on_her_head(studio: PeopleStudio, landmarks: np.ndarray, size: float = 44.0) -> tuple[Face, np.ndarray]:
+    """A face that is not hers (UNIT[5]), ``size`` px wide, on the back-turned target's head, with these
+    landmarks."""
     frame = studio.frame([BACK_TURNED])
     (segment,) = find_people(depth_m(frame), frame.rgb, frame.intrinsics, SETTINGS.mount, SETTINGS.body.people)
     x, y, w, h = segment.head_box
-    return Face((x + w * 0.2, y + h * 0.2, 30.0, 30.0), landmarks, 0.9), UNIT[5]
+    return Face((x + w * 0.2, y + h * 0.2, size, size), landmarks, 0.9), UNIT[5]
 
 
 def test_a_face_that_is_not_hers_vetoes_the_body_and_raises_the_risk(tmp_path: Path, stored: Gallery,
@@ -172,6 +173,19 @@ def test_a_near_profile_face_vetoes_nothing_and_leaves_the_risk(tmp_path: Path, 
     with rig(tmp_path, stored, studio) as r:
         profile = np.array([[0.0, 0.0], [10.0, 0.0], [20.0, 5.0], [0.0, 10.0], [10.0, 10.0]])  # nose 1.5 eyes off
         r.faces.faces = [_face_on_her_head(studio, profile)]
+        risk_before = r.core.body.gallery.risk
+        for _ in range(6):
+            r.step([BACK_TURNED], pl=2)
+        decision = r.core.body.last_decision
+        assert decision is not None and "a face on it is not the enrolled one" not in decision.reason
+        assert r.core.body.gallery.risk == risk_before
+
+
+def test_a_face_too_small_for_a_verdict_vetoes_nothing_and_leaves_the_risk(tmp_path: Path, stored: Gallery,
+                                                                           studio: PeopleStudio) -> None:
+    """A 30 px face is matched by the face search (>= 20 px) but says too little to call her someone else."""
+    with rig(tmp_path, stored, studio) as r:
+        r.faces.faces = [_face_on_her_head(studio, np.zeros((5, 2)), size=30.0)]
         risk_before = r.core.body.gallery.risk
         for _ in range(6):
             r.step([BACK_TURNED], pl=2)
