@@ -243,7 +243,9 @@ class TargetPose(Message):
     pl: PersonLost
 
 
-StopReason = Literal["following", "stopped-lost", "stopped-stale", "limit"]
+StopReason = Literal["following", "stopped-lost", "stopped-stale", "limit", "searching"]
+"""Why the command is what it is. ``searching``: stopped at PL 2, turning in place (linear 0)
+towards where she left the image (services/motion/search.py); neither a stop nor following."""
 
 
 class VelocityCommand(Message):

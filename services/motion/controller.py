@@ -200,6 +200,11 @@ class FollowController:
     def speeds(self) -> tuple[float, float]:
         return self._linear, self._angular
 
+    @property
+    def person_motion(self) -> tuple[float, float]:
+        """Her smoothed radial speed (m/s) and bearing rate (rad/s), as of the newest credible track."""
+        return self._person.radial_speed, self._person.bearing_rate
+
     def hold(self, linear: float, angular: float) -> None:
         """The speeds actually sent (after a safety limit): the next step ramps from these."""
         self._linear, self._angular = linear, angular

@@ -10,6 +10,10 @@ Depth frames (:meth:`MotionCore.on_frame`, off the command path) become obstacle
 the target's body (``services.motion.obstacles``); every command then passes the obstacle limiter
 (``services.motion.safety``), which slows, stops or turns the base so that it never drives within
 ``safety.stop_distance_m`` of anything but her. Without depth frames nothing is limited.
+
+Stopped at PL 2 after losing her at the side of the image, the base turns in place towards her
+predicted bearing (``services.motion.search``; reason ``searching``, linear exactly 0: a round
+base turning in place sweeps nothing new, so the obstacle limiter has nothing to cut).
 """
 
 from __future__ import annotations
@@ -21,6 +25,7 @@ from pydantic import BaseModel, ConfigDict, Field
 from services.motion.controller import ControllerSettings, ControlOutput, FollowController, Observation
 from services.motion.obstacles import ObstacleMemory, ObstacleSettings, Pose, TargetBody, obstacle_cloud
 from services.motion.safety import ObstacleLimiter, SafetySettings
+from services.motion.search import Search, SearchSettings
 from shared.freshness import CaptureClock, FreshnessSettings
 from shared.geometry import CameraMount, PlanarPoint, kinect_intrinsics, target_in_base
 from shared.plausibility import Implausible, TrackLimits, check_track
@@ -54,6 +59,7 @@ class MotionSettings(BaseModel):
         "commands do not depend on the machine's speed (LockstepMotionLoop, docs/sim.md)")
     obstacles: ObstacleSettings = Field(default_factory=ObstacleSettings, description="depth image -> obstacles")
     safety: SafetySettings = Field(default_factory=SafetySettings, description="the obstacle limiter")
+    search: SearchSettings = Field(default_factory=SearchSettings, description="the turn in place after a loss")
 
 
 class MotionCore:
@@ -74,6 +80,8 @@ class MotionCore:
         self._target: PlanarPoint | None = None
         self.action = "clear"
         self.limited_commands = 0
+        self.search = Search(settings.search)
+        self._pl = 0                              # the newest track's PL
 
     def admit(self, track: TargetTrack, arrived_s: float) -> tuple[Implausible | None, float]:
         """Whether the track may be used, and its age by capture stamp when it arrived (>= 0)."""
@@ -102,7 +110,10 @@ class MotionCore:
         if track.depth_m > 0:   # without a depth (she squats, she is too close) her last body stays excluded
             self._body = TargetBody(track.box, track.depth_m, position)
         self._target = position if track.pl == 0 else None
+        self._pl = track.pl
         self.controller.observe(Observation(track.stamp_ns, received_s, track.pl, track.track_id, position))
+        if track.pl == 0 and position is not None:
+            self.search.seen(position, *self.controller.person_motion, received_s, self._pose)
         return position
 
     def on_frame(self, frame: RGBDFrame) -> None:
@@ -125,6 +136,7 @@ class MotionCore:
         dt = 0.0 if self._last_command_s is None else min(max(now_s - self._last_command_s, 0.0), 0.2)
         self._last_command_s = now_s
         self._pose = self._pose.moved(*self._sent, dt)
+        out = self._searched(out, now_s, dt)
         if self.memory.newest_stamp_ns is not None and out.linear > 0.0:
             limited = self.limiter.limit(out.linear, out.angular, self.memory.points(self._pose, self._frame_s),
                                          self._target)
@@ -137,3 +149,21 @@ class MotionCore:
                 out = ControlOutput(limited.linear, limited.angular, "limit", out.source_stamp_ns)
         self._sent = (out.linear, out.angular)
         return out
+
+    def _searched(self, out: ControlOutput, now_s: float, dt: float) -> ControlOutput:
+        """The search turn instead of the stop, when the base stopped at PL 2 (a zero command went
+        out: the stop always comes first) or already searches; never on a stale track."""
+        if out.reason != "stopped-lost" or self._pl != 2 or not (self.search.active or self._sent == (0.0, 0.0)):
+            return out
+        was_active = self.search.active
+        turn = self.search.turn(now_s, self._pose, dt)
+        if turn is None:
+            if was_active:
+                log.info("motion: search over (predicted bearing %.2f rad)",
+                         self.search.predicted_bearing(now_s, self._pose) or 0.0)
+            return out
+        if not was_active:
+            log.info("motion: searching: turning towards her predicted bearing %.2f rad",
+                     self.search.predicted_bearing(now_s, self._pose) or 0.0)
+        self.controller.hold(0.0, turn)
+        return ControlOutput(0.0, turn, "searching", out.source_stamp_ns)

@@ -1,0 +1,139 @@
+"""Search after a loss: turn in place towards where she walked out of the image (pure, no I/O).
+
+    search = Search(SearchSettings(), half_fov_rad)
+    search.seen(position, radial_speed, bearing_rate, at_s, pose)   # every credible track
+    turn = search.turn(now_s, pose, dt)                            # stopped at PL 2: rad/s or None
+
+Its input is what motion already has: the last credible track's position in ``base_link``, the
+controller's estimates of her radial speed and bearing rate at that moment
+(``services.motion.estimators``) and the base pose dead-reckoned from the commands sent
+(``services.motion.obstacles.Pose``). No ground truth, no map.
+
+From these it predicts where she is: her last position moved on at her last velocity for at most
+``horizon_s`` (a person rarely walks straight on for long once out of sight, and an old guess is
+a wild one). The robot turns in place (linear exactly 0) towards that bearing, at most
+``max_angular_rps``, and stops turning when the predicted bearing is within ``facing_rad`` of
+straight ahead, after ``time_limit_s``, or when a credible track comes back (normal following
+takes over). One turn per loss: once over, it stands until she is seen again.
+
+When it searches (the caller, ``services.motion.core``, checks the first three): only when the
+controller has *stopped* (a zero command went out) because the newest track has PL 2 (lost for
+long: not at a brief PL 1, never on a stale track or a dead tracker, never on a fault), and only
+if she was *lost at the side of the image*: her last credible bearing at least ``edge_rad`` off
+the axis (part of her body out of the image) and the predicted bearing no nearer the axis than
+that. A person lost in the middle of the image was hidden there (a door frame, a pillar, another
+person); turning in place cannot look past an occluder, and it would turn the camera away from
+where she reappears (``long_disappearance``: she comes back into the doorway where she vanished,
+and re-id needs her face in the image).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from pydantic import BaseModel, ConfigDict, Field
+
+from services.motion.obstacles import Pose
+from shared.geometry import PlanarPoint, wrap_angle
+
+
+class SearchSettings(BaseModel):
+    """The turn in place after a loss at the side of the image."""
+
+    model_config = ConfigDict(frozen=True, extra="forbid")
+
+    enabled: bool = Field(
+        default=True,
+        description="after a stop at PL 2 with her lost at the side of the image, turn in place towards her "
+                    "predicted bearing (issue 19: at PL >= 1 motion stood still and nothing searched); false: stand")
+    max_angular_rps: float = Field(
+        default=0.8, gt=0.0, le=2.0,
+        description="turn rate cap of the search, rad/s: slow enough for the tracker and re-id to see a sharp "
+                    "image (the following law turns at up to 2 rad/s)")
+    angular_accel_rps2: float = Field(default=4.0, gt=0.0, description="turn-rate change limit, rad/s^2")
+    turn_gain: float = Field(default=2.0, gt=0.0, description="turn rate per rad of predicted bearing, 1/s")
+    edge_rad: float = Field(
+        default=0.3, ge=0.0,
+        description="her last credible bearing at least this far off the axis counts as lost at the side of the "
+                    "image (half the field of view is 0.51 rad; a body 0.5 m wide at 1.2 m spans +-0.2 rad), rad")
+    facing_rad: float = Field(
+        default=0.15, gt=0.0, description="the search turn stops once the predicted bearing is this close, rad")
+    horizon_s: float = Field(
+        default=1.0, ge=0.0, description="her last velocity carries her on for at most this long, s")
+    time_limit_s: float = Field(default=4.0, gt=0.0, description="the search turn stops after this long, s")
+
+
+@dataclass(frozen=True)
+class LastSeen:
+    """Her last credible position and velocity, in the dead-reckoned frame."""
+
+    x: float
+    y: float
+    vx: float
+    vy: float
+    at_s: float
+    lost_at_edge: bool
+
+
+class Search:
+    """One search per loss; :meth:`seen` on every credible track re-arms it."""
+
+    def __init__(self, settings: SearchSettings) -> None:
+        self.settings = settings
+        self._last: LastSeen | None = None
+        self._started_s: float | None = None
+        self._over = False
+        self._angular = 0.0
+        self.searches = 0
+
+    @property
+    def active(self) -> bool:
+        return self._started_s is not None and not self._over
+
+    def seen(self, position: PlanarPoint, radial_speed: float, bearing_rate: float, at_s: float,
+             pose: Pose) -> None:
+        """A credible track of her at ``position`` (base_link) with the controller's estimates;
+        ``pose``: the dead-reckoned base pose at that moment."""
+        b = position.bearing
+        tangential = bearing_rate * position.distance
+        vx = radial_speed * math.cos(b) - tangential * math.sin(b)
+        vy = radial_speed * math.sin(b) + tangential * math.cos(b)
+        c, s = math.cos(pose.yaw), math.sin(pose.yaw)
+        self._last = LastSeen(pose.x + c * position.x - s * position.y, pose.y + s * position.x + c * position.y,
+                              c * vx - s * vy, s * vx + c * vy, at_s, abs(b) >= self.settings.edge_rad)
+        self._started_s = None
+        self._over = False
+        self._angular = 0.0
+
+    def predicted_bearing(self, now_s: float, pose: Pose) -> float | None:
+        """Her predicted bearing from the base at ``pose`` (None: never seen)."""
+        last = self._last
+        if last is None:
+            return None
+        ahead = min(max(now_s - last.at_s, 0.0), self.settings.horizon_s)
+        dx, dy = last.x + last.vx * ahead - pose.x, last.y + last.vy * ahead - pose.y
+        return wrap_angle(math.atan2(dy, dx) - pose.yaw)
+
+    def turn(self, now_s: float, pose: Pose, dt: float) -> float | None:
+        """The search's turn rate at ``now_s`` (the caller found the base stopped at PL 2), or None
+        when there is nothing (more) to search: the caller then stands."""
+        s = self.settings
+        last = self._last
+        if not s.enabled or last is None or self._over:
+            return None
+        bearing = self.predicted_bearing(now_s, pose)
+        assert bearing is not None
+        if self._started_s is None:
+            if not last.lost_at_edge or abs(bearing) < s.edge_rad:
+                self._over = True          # hidden inside the view, or predicted back in it: stand
+                return None
+            self._started_s = now_s
+            self.searches += 1
+        if abs(bearing) <= s.facing_rad or now_s - self._started_s >= s.time_limit_s:
+            self._over = True
+            return None
+        want = max(-s.max_angular_rps, min(s.max_angular_rps, s.turn_gain * bearing))
+        step = s.angular_accel_rps2 * dt
+        self._angular += max(-step, min(step, want - self._angular))
+        return self._angular
