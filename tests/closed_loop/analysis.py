@@ -16,7 +16,9 @@ Definitions (docs/closed_loop.md):
   the head wholly inside the image (``image_boxes.face_in_image``);
 * the robot *stops* at the first zero command with a ``stopped-*`` reason; it *follows* when a
   command moves it with the reason ``following``/``limit`` and the track it is based on lies on
-  the target (:func:`track_on_target`);
+  the target (:func:`track_on_target`); it *drives on* while she is gone with a moving
+  ``following``/``limit`` command or any linear speed: a ``searching`` turn in place (linear 0,
+  after the stop) does not count (:func:`drives_on`);
 * a track lies *on another person* when its centre lies on that person's visible pixels at a
   matching depth (``lab.report.judge.box_subject``, from the simulator's ``visible_ids``); for
   ground truth without them, as ``tests.closed_loop.image_boxes.track_on_other_person`` decides;
@@ -150,6 +152,14 @@ def stopped(command: VelocityCommand) -> bool:
     return command.reason in STOP_REASONS and not moving(command, MOVING_EPS)
 
 
+def drives_on(command: VelocityCommand) -> bool:
+    """Whether the command drives the robot on after her: a moving ``following``/``limit`` command,
+    or a ``searching`` one with any linear speed. A search turn (linear exactly 0, turning in place
+    towards where she left the image, services/motion/search.py) is not driving on: it moves the
+    base nowhere, only the camera's heading, and it comes only after the stop."""
+    return follows(command) or (command.reason == "searching" and abs(command.linear) > MOVING_EPS)
+
+
 @dataclass(frozen=True)
 class Verdict:
     """Per absence: the delays (sim s, and wall s) and what happened."""
@@ -183,7 +193,7 @@ def judge_absences(streams: Streams) -> list[Verdict]:
                     break
         grace_end = absence.vanished_s + 0.5
         end = absence.returned_s if absence.returned_s is not None else math.inf
-        moving_gone = _moving_time(streams.commands, lambda w, lo=grace_end, hi=end: lo <= clock.sim_at(w) < hi)
+        moving_gone = _driving_time(streams.commands, lambda w, lo=grace_end, hi=end: lo <= clock.sim_at(w) < hi)
         verdicts.append(Verdict(
             absence,
             None if stop is None else clock.sim_at(stop) - absence.vanished_s,
@@ -194,13 +204,13 @@ def judge_absences(streams: Streams) -> list[Verdict]:
     return verdicts
 
 
-def _moving_time(commands: list[tuple[float, VelocityCommand]], when: Callable[[float], bool],
-                 cap_s: float = 0.2) -> float:
-    """Wall seconds of moving follow commands received at times ``when`` accepts (each command
-    counts until the next one, at most ``cap_s``)."""
+def _driving_time(commands: list[tuple[float, VelocityCommand]], when: Callable[[float], bool],
+                  cap_s: float = 0.2) -> float:
+    """Wall seconds of commands that drive on (:func:`drives_on`: a search turn in place does not)
+    received at times ``when`` accepts (each command counts until the next one, at most ``cap_s``)."""
     total = 0.0
     for (w, c), nxt in zip(commands, commands[1:] + [None]):
-        if follows(c) and when(w):
+        if drives_on(c) and when(w):
             total += cap_s if nxt is None else min(nxt[0] - w, cap_s)
     return total
 
@@ -222,7 +232,7 @@ def following_non_target(streams: Streams) -> WrongFollowing:
     total, examples = 0.0, []
     commands = streams.commands
     for (w, c), nxt in zip(commands, commands[1:] + [None]):
-        if not moving(c, MOVING_EPS):
+        if not moving(c, MOVING_EPS) or c.reason == "searching":   # a search turn follows no box
             continue
         track, truth = track_at.get(c.stamp_ns), truth_at.get(c.stamp_ns)
         if track is None or truth is None:

@@ -92,6 +92,26 @@ def test_delays_are_measured_and_a_late_stop_shows() -> None:
     assert late.moving_while_gone_s > 0.2   # still driving 0.5 s after the target vanished
 
 
+def _searching_while_gone(streams: Streams, linear: float) -> Streams:
+    """The same run with the commands from 1 s after the stop to the return replaced by a search
+    command turning at 0.8 rad/s with ``linear``."""
+    commands = []
+    for w, c in streams.commands:
+        if 63 + 30 <= c.seq < 105:
+            c = c.model_copy(update={"linear": linear, "angular": 0.8, "reason": "searching"})
+        commands.append((w, c))
+    streams.commands = commands
+    return streams
+
+
+def test_a_search_turn_in_place_is_not_driving_on_but_a_search_that_drives_is() -> None:
+    turning, = judge_absences(_searching_while_gone(scripted(VISIBLE, stop_lag=3, resume_lag=30), 0.0))
+    assert math.isclose(turning.stop_after_vanish_s, 3 * DT, abs_tol=1e-6)   # the stop came first
+    assert turning.moving_while_gone_s == 0.0
+    driving, = judge_absences(_searching_while_gone(scripted(VISIBLE, stop_lag=3, resume_lag=30), 0.2))
+    assert driving.moving_while_gone_s > 0.3
+
+
 def test_no_face_no_face_return() -> None:
     streams = scripted(VISIBLE, stop_lag=3, resume_lag=30)
     streams.truth = [(t, g.model_copy(update={"people": (g.people[0].model_copy(update={"yaw": 0.0}),)}))
