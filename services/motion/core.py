@@ -113,7 +113,9 @@ class MotionCore:
         self._pl = track.pl
         self.controller.observe(Observation(track.stamp_ns, received_s, track.pl, track.track_id, position))
         if track.pl == 0 and position is not None:
-            self.search.seen(position, *self.controller.person_motion, received_s, self._pose)
+            self.search.seen(position, *self.controller.person_motion, received_s, self._pose, track.depth_m)
+        elif track.pl != 0:
+            self.search.lost(track.depth_m, received_s)
         return position
 
     def on_frame(self, frame: RGBDFrame) -> None:

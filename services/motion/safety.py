@@ -40,11 +40,12 @@ class SafetySettings(BaseModel):
 
     enabled: bool = Field(
         default=False,
-        description="limit commands by the obstacles seen in the depth image. Still off by default: since its "
-                    "memory is timed by the frames' stamps and forgets what was remembered where she stands, "
-                    "8 demo scenarios (seed 1, lockstep) hold with it on, 0 collisions (docs/closed_loop.md, "
-                    "session 9), but the closed-loop test of long_disappearance fails with it on (her face is not "
-                    "in view at her return; passes off): not traced yet")
+        description="limit commands by the obstacles seen in the depth image. Still off by default: on, "
+                    "tests/closed_loop's distractor test failed (session 10, 2 of 2 runs at load ~20: once a search "
+                    "turn faced the wall, fixed by the search's depth rule; once with no search, her return out of "
+                    "view after the limiter's detour at the door frame), while long_disappearance and "
+                    "short_disappearance passed; session 9's 8 demo scenarios held with it on, 0 collisions "
+                    "(docs/closed_loop.md)")
     stop_distance_m: float = Field(
         default=0.4, ge=0.0, description="the base stops at least this far (edge to obstacle) short of anything, m")
     robot_radius_m: float = Field(default=0.25, gt=0.0, description="the base's radius (the simulated one's), m")

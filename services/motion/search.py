@@ -12,19 +12,24 @@ controller's estimates of her radial speed and bearing rate at that moment
 From these it predicts where she is: her last position moved on at her last velocity for at most
 ``horizon_s`` (a person rarely walks straight on for long once out of sight, and an old guess is
 a wild one). The robot turns in place (linear exactly 0) towards that bearing, at most
-``max_angular_rps``, and stops turning when the predicted bearing is within ``facing_rad`` of
-straight ahead, after ``time_limit_s``, or when a credible track comes back (normal following
-takes over). One turn per loss: once over, it stands until she is seen again.
+``max_angular_rps``, until the predicted bearing is within ``facing_rad`` of straight ahead or for
+``time_limit_s`` at most, stands looking for ``dwell_s``, then turns back to the heading where it
+stopped (people are most often found where they vanished, and re-id watches that spot) and
+stands. A credible track at any moment ends it (normal following takes over). One search per
+loss: once over, it stands until she is seen again.
 
 When it searches (the caller, ``services.motion.core``, checks the first three): only when the
 controller has *stopped* (a zero command went out) because the newest track has PL 2 (lost for
 long: not at a brief PL 1, never on a stale track or a dead tracker, never on a fault), and only
 if she was *lost at the side of the image*: her last credible bearing at least ``edge_rad`` off
 the axis (part of her body out of the image) and the predicted bearing no nearer the axis than
-that. A person lost in the middle of the image was hidden there (a door frame, a pillar, another
-person); turning in place cannot look past an occluder, and it would turn the camera away from
-where she reappears (``long_disappearance``: she comes back into the doorway where she vanished,
-and re-id needs her face in the image).
+that, and not *hidden*: no lost track soon after the loss (``occluder_window_s``) measured a depth
+nearer than hers in her box (something came between). A person lost in the middle of the image,
+or behind something that swept into her box at its side, was hidden there (a door frame, a
+pillar, another person); turning in place cannot look past an occluder, and it would turn the
+camera away from where she reappears (``long_disappearance`` and ``distractor``: she comes back
+into the doorway where she vanished, and re-id needs her face in the image; in ``distractor``
+a search without the depth rule turned the robot to the wall and lost her for good).
 """
 
 from __future__ import annotations
@@ -61,7 +66,19 @@ class SearchSettings(BaseModel):
         default=0.15, gt=0.0, description="the search turn stops once the predicted bearing is this close, rad")
     horizon_s: float = Field(
         default=1.0, ge=0.0, description="her last velocity carries her on for at most this long, s")
-    time_limit_s: float = Field(default=4.0, gt=0.0, description="the search turn stops after this long, s")
+    time_limit_s: float = Field(default=3.0, gt=0.0, description="the turn towards her stops after this long, s")
+    dwell_s: float = Field(
+        default=1.5, ge=0.0,
+        description="then it stands looking this long before it turns back to the heading where it lost her "
+                    "(people are most often found where they vanished: distractor, long_disappearance), s")
+    occluder_margin_m: float = Field(
+        default=0.1, ge=0.0,
+        description="a lost track's depth this much nearer than the previous track's (a jump between consecutive "
+                    "tracks) marks the loss as hidden behind something (distractor, session 10: the door frame swept "
+                    "into her box, 0.73 -> 0.56 m; walking out of the image her depth fell 1.00 -> 0.88 m over 3 "
+                    "tracks, by at most 0.05 m a track), m")
+    occluder_window_s: float = Field(
+        default=0.5, gt=0.0, description="lost tracks this soon after the last credible one are checked for it, s")
 
 
 @dataclass(frozen=True)
@@ -73,6 +90,7 @@ class LastSeen:
     vx: float
     vy: float
     at_s: float
+    depth_m: float
     lost_at_edge: bool
 
 
@@ -84,24 +102,43 @@ class Search:
         self._last: LastSeen | None = None
         self._started_s: float | None = None
         self._over = False
+        self._occluded = False
+        self._prev_depth = -1.0
         self._angular = 0.0
+        self._phase = "look"
+        self._phase_s = 0.0
+        self._home_yaw = 0.0
         self.searches = 0
+
+    def lost(self, depth_m: float, at_s: float) -> None:
+        """A track that is not credible (PL >= 1): soon after the loss, a depth that *jumps* nearer
+        than the previous track's means something came between (she is hidden, not out of the
+        image). Her own depth changes gradually, and falls as she walks out of the side of the
+        image (depth is range times the cosine of her bearing)."""
+        last, s = self._last, self.settings
+        if last is not None and 0.0 < depth_m < self._prev_depth - s.occluder_margin_m \
+                and at_s - last.at_s <= s.occluder_window_s:
+            self._occluded = True
+        if depth_m > 0.0:
+            self._prev_depth = depth_m
 
     @property
     def active(self) -> bool:
         return self._started_s is not None and not self._over
 
     def seen(self, position: PlanarPoint, radial_speed: float, bearing_rate: float, at_s: float,
-             pose: Pose) -> None:
-        """A credible track of her at ``position`` (base_link) with the controller's estimates;
-        ``pose``: the dead-reckoned base pose at that moment."""
+             pose: Pose, depth_m: float) -> None:
+        """A credible track of her at ``position`` (base_link, ``depth_m`` its depth) with the
+        controller's estimates; ``pose``: the dead-reckoned base pose at that moment."""
         b = position.bearing
         tangential = bearing_rate * position.distance
         vx = radial_speed * math.cos(b) - tangential * math.sin(b)
         vy = radial_speed * math.sin(b) + tangential * math.cos(b)
         c, s = math.cos(pose.yaw), math.sin(pose.yaw)
         self._last = LastSeen(pose.x + c * position.x - s * position.y, pose.y + s * position.x + c * position.y,
-                              c * vx - s * vy, s * vx + c * vy, at_s, abs(b) >= self.settings.edge_rad)
+                              c * vx - s * vy, s * vx + c * vy, at_s, depth_m, abs(b) >= self.settings.edge_rad)
+        self._occluded = False
+        self._prev_depth = depth_m
         self._started_s = None
         self._over = False
         self._angular = 0.0
@@ -125,15 +162,25 @@ class Search:
         bearing = self.predicted_bearing(now_s, pose)
         assert bearing is not None
         if self._started_s is None:
-            if not last.lost_at_edge or abs(bearing) < s.edge_rad:
-                self._over = True          # hidden inside the view, or predicted back in it: stand
+            if not last.lost_at_edge or self._occluded or abs(bearing) < s.edge_rad:
+                self._over = True          # hidden (in the view or behind something), or predicted back: stand
                 return None
-            self._started_s = now_s
+            self._started_s, self._home_yaw, self._phase = now_s, pose.yaw, "look"
             self.searches += 1
-        if abs(bearing) <= s.facing_rad or now_s - self._started_s >= s.time_limit_s:
-            self._over = True
-            return None
-        want = max(-s.max_angular_rps, min(s.max_angular_rps, s.turn_gain * bearing))
+        if self._phase == "look" and (abs(bearing) <= s.facing_rad or now_s - self._started_s >= s.time_limit_s):
+            self._phase, self._phase_s = "dwell", now_s
+        if self._phase == "dwell" and now_s - self._phase_s >= s.dwell_s:
+            self._phase = "back"
+        if self._phase == "look":
+            error = bearing
+        elif self._phase == "dwell":
+            error = 0.0
+        else:
+            error = wrap_angle(self._home_yaw - pose.yaw)
+            if abs(error) <= s.facing_rad:
+                self._over = True
+                return None
+        want = 0.0 if self._phase == "dwell" else max(-s.max_angular_rps, min(s.max_angular_rps, s.turn_gain * error))
         step = s.angular_accel_rps2 * dt
         self._angular += max(-step, min(step, want - self._angular))
         return self._angular

@@ -18,7 +18,7 @@ import pytest
 from services.motion.controller import ControlOutput
 from services.motion.core import MotionCore, MotionSettings
 from services.motion.search import SearchSettings
-from shared.geometry import CameraMount, base_to_camera, kinect_intrinsics, map_to_robot, PlanarPoint, wrap_angle
+from shared.geometry import CameraMount, PlanarPoint, base_to_camera, kinect_intrinsics, map_to_robot, wrap_angle
 from shared.schemas import Box, TargetTrack
 
 DT = 1.0 / 30.0
@@ -28,11 +28,13 @@ K = kinect_intrinsics()
 MOUNT = CameraMount()
 
 
-def track_of(seq: int, at: PlanarPoint | None, pl: int, stuck: tuple[float, float] | None) -> TargetTrack:
-    """A track of her body axis at ``at`` (base_link), or, lost, of the stuck box on the background."""
+def track_of(seq: int, at: PlanarPoint | None, pl: int, stuck: tuple[float, float] | None,
+             lost_depth: float = 3.0) -> TargetTrack:
+    """A track of her body axis at ``at`` (base_link), or, lost, of the stuck box at ``lost_depth``
+    (the background behind where she was, or something that came in front of her)."""
     if at is None:
         assert stuck is not None
-        u, v, depth = stuck[0], stuck[1], 3.0
+        u, v, depth = stuck[0], stuck[1], lost_depth
     else:
         sight = math.hypot(at.x - MOUNT.forward_m, at.y - MOUNT.left_m)
         surface = np.array([[at.x - 0.1 * (at.x - MOUNT.forward_m) / sight,
@@ -52,9 +54,12 @@ class Run:
     lost_at_s: float | None = None
 
 
-def run(person: Callable[[float], tuple[float, float]], seconds: float, search: SearchSettings = SearchSettings(),
+DEFAULT = SearchSettings()
+
+
+def run(person: Callable[[float], tuple[float, float]], seconds: float, search: SearchSettings = DEFAULT,
         hidden: Callable[[float], bool] = lambda t: False, back_at_s: float | None = None,
-        tracks_end_s: float | None = None) -> Run:
+        tracks_end_s: float | None = None, lost_depth: float = 3.0) -> Run:
     """Close the loop for ``seconds``: ``person(t)`` her map position; ``hidden(t)``: out of sight
     inside the view; from ``back_at_s`` the tracker has her again (PL 0, a new credible track);
     after ``tracks_end_s`` no track comes any more (a dead tracker)."""
@@ -76,7 +81,7 @@ def run(person: Callable[[float], tuple[float, float]], seconds: float, search: 
                 stuck = track.center
             else:
                 lost_for = t - (out.lost_at_s or t)
-                track = track_of(seq, None, 2 if lost_for >= PL2_AFTER_S else 1, stuck)
+                track = track_of(seq, None, 2 if lost_for >= PL2_AFTER_S else 1, stuck, lost_depth)
             core.on_track(track, t)
         command = core.command(t)
         out.commands.append(command)
@@ -100,8 +105,8 @@ def searching(r: Run) -> list[int]:
     return [i for i, c in enumerate(r.commands) if c.reason == "searching"]
 
 
-def test_lost_at_the_side_of_the_image_it_stops_then_turns_in_place_towards_her_and_stops_facing_her() -> None:
-    r = run(walks_out_left, 8.0)
+def test_lost_at_the_side_of_the_image_it_stops_looks_towards_her_then_back_where_it_lost_her() -> None:
+    r = run(walks_out_left, 10.0)
     assert r.lost_at_s is not None
     turns = searching(r)
     assert turns, "no search"
@@ -111,23 +116,29 @@ def test_lost_at_the_side_of_the_image_it_stops_then_turns_in_place_towards_her_
     between = r.commands[next(i for i, t in enumerate(r.times) if t >= r.lost_at_s):first]
     assert all(c.reason == "stopped-lost" for c in between)
     assert between[-1].linear == 0.0 and between[-1].angular == 0.0
-    # in place, towards her (left), at most the capped rate, one spell
+    # in place, at most the capped rate, one spell
     assert all(r.commands[i].linear == 0.0 for i in turns)
-    assert all(0.0 < r.commands[i].angular <= SearchSettings().max_angular_rps for i in turns)
+    assert all(abs(r.commands[i].angular) <= SearchSettings().max_angular_rps for i in turns)
     assert turns == list(range(first, turns[-1] + 1))
-    # it ends with her whole body back in the image (she stands 2 m away at (1.2, 1.6), 0.25 m
-    # wide: +-0.125 rad; the prediction carried her on at 2.5 m/s, so it turns a little past her)
-    her = math.atan2(1.6, 1.2)
-    assert abs(wrap_angle(her - r.yaw[turns[-1] + 1])) < math.atan2(K.width / 2, K.fx) - 0.125
+    # it looks towards her (left) until her whole body is back in the image (she stands 2 m away
+    # at (1.2, 1.6), 0.25 m wide: +-0.125 rad; the prediction carried her on at 2.5 m/s, so it
+    # turns a little past her), stands looking, then turns back to where it lost her
+    home, peak = r.yaw[first], max(r.yaw[i] for i in turns)
+    assert abs(wrap_angle(math.atan2(1.6, 1.2) - peak)) < math.atan2(K.width / 2, K.fx) - 0.125
+    dwell = [i for i in turns if r.yaw[i] == peak or abs(r.commands[i].angular) < 1e-9]
+    assert len(dwell) * DT >= SearchSettings().dwell_s - 0.1
+    assert abs(wrap_angle(r.yaw[turns[-1] + 1] - home)) <= SearchSettings().facing_rad + 0.05
     after = r.commands[turns[-1] + 1:]
     assert after[-1].linear == 0.0 and after[-1].angular == 0.0 and after[-1].reason == "stopped-lost"
     assert not any(c.reason == "searching" for c in after)
 
 
+def peak_yaw(r: Run) -> float:
+    return max(r.yaw[i] for i in searching(r))
+
+
 def test_her_predicted_bearing_is_where_she_walked_on_not_only_where_she_was_last_seen() -> None:
-    core_yaw = run(walks_out_left, 8.0).yaw[-1]
-    no_horizon = run(walks_out_left, 8.0, SearchSettings(horizon_s=0.0)).yaw[-1]
-    assert core_yaw > no_horizon + 0.05
+    assert peak_yaw(run(walks_out_left, 8.0)) > peak_yaw(run(walks_out_left, 8.0, SearchSettings(horizon_s=0.0))) + 0.05
 
 
 def test_lost_in_the_middle_of_the_image_it_stands_where_she_vanished() -> None:
@@ -135,6 +146,15 @@ def test_lost_in_the_middle_of_the_image_it_stands_where_she_vanished() -> None:
     r = run(lambda t: (1.2 + 0.6 * min(max(t - 1.0, 0.0), 1.0), 0.1), 6.0, hidden=lambda t: t > 1.5)
     assert r.lost_at_s is not None and not searching(r)
     assert r.commands[-1].linear == 0.0 and r.commands[-1].angular == 0.0
+
+
+def test_lost_at_the_side_behind_something_nearer_it_stands() -> None:
+    """A door frame swept into her box as she went round it (distractor): the lost box measures a
+    surface nearer than she was, so she is hidden, not out of the image, and a turn shows a wall."""
+    assert searching(run(walks_out_left, 8.0, lost_depth=2.0))   # farther than she was: out of the image
+    hidden = run(walks_out_left, 8.0, lost_depth=0.6)
+    assert hidden.lost_at_s is not None and not searching(hidden)
+    assert hidden.commands[-1].linear == 0.0 and hidden.commands[-1].angular == 0.0
 
 
 def test_no_search_when_it_is_turned_off() -> None:
@@ -161,11 +181,13 @@ def test_a_dead_tracker_during_the_search_stops_the_turn_within_the_staleness_li
     assert late and all(c.reason == "stopped-stale" and c.linear == 0.0 and c.angular == 0.0 for c in late)
 
 
-def test_the_search_turn_ends_at_its_time_limit() -> None:
+def test_the_turn_towards_her_ends_at_its_time_limit() -> None:
     r = run(walks_out_left, 8.0, SearchSettings(time_limit_s=0.3))
     turns = searching(r)
-    assert turns and r.times[turns[-1]] - r.times[turns[0]] <= 0.3 + 1e-9
-    assert abs(r.yaw[-1]) < math.atan2(1.6, 1.2) - 0.3
+    left = [i for i in turns if r.commands[i].angular > 0.0]
+    ramp_down = SearchSettings().max_angular_rps / SearchSettings().angular_accel_rps2
+    assert left and r.times[left[-1]] - r.times[turns[0]] <= 0.3 + ramp_down + 1e-9
+    assert peak_yaw(r) < math.atan2(1.6, 1.2) - 0.3
 
 
 def test_settings_refuse_a_turn_rate_beyond_the_base() -> None:
