@@ -41,9 +41,10 @@ class SafetySettings(BaseModel):
     enabled: bool = Field(
         default=False,
         description="limit commands by the obstacles seen in the depth image. Still off by default: on, "
-                    "tests/closed_loop's distractor test failed (session 10, 2 of 2 runs at load ~20: once a search "
+                    "tests/closed_loop's distractor test failed (session 10, 3 of 3 runs at load 9-20: once a search "
                     "turn faced the wall, fixed by the search's depth rule; once with no search, her return out of "
-                    "view after the limiter's detour at the door frame), while long_disappearance and "
+                    "view after the limiter's detour at the door frame; once her return never showed her face), "
+                    "while long_disappearance and "
                     "short_disappearance passed; session 9's 8 demo scenarios held with it on, 0 collisions "
                     "(docs/closed_loop.md)")
     stop_distance_m: float = Field(
