@@ -19,6 +19,7 @@ Pure: the caller passes the receive times (seconds on one monotonic clock).
 
 from __future__ import annotations
 
+import logging
 import threading
 from collections.abc import Iterable
 from dataclasses import dataclass
@@ -30,6 +31,7 @@ from shared.schemas import Health
 
 Status = Literal["starting", "alive", "silent", "stalled", "stopping"]
 ROUTER = "router"
+LOG = logging.getLogger("launcher")
 
 
 class WatchdogSettings(BaseModel):
@@ -59,6 +61,13 @@ class WatchdogSettings(BaseModel):
     reconnect_grace_s: float = Field(
         default=3.0, gt=0.0,
         description="after a restarted router passes the first Health, time the others get to report again, s")
+    many_silent_at_once: int = Field(
+        default=3, ge=2,
+        description="this many services falling silent in one check is taken for a starved machine, not for as "
+                    "many hangs: they get one more health_timeout_s before any is restarted. Session 10's fault "
+                    "suite: while a restarted tracker loaded the 2-core machine (load 14), re-id, motion, the "
+                    "recorder and the viewer were SIGKILLed in the same check (motion's commands were 120-390 ms "
+                    "late, not stopped), and the four restarts cost the test its 5 s goal")
 
 
 @dataclass(frozen=True)
@@ -127,6 +136,7 @@ class Watchdog:
         self._watches: dict[str, HealthWatch] = {}
         self._condemned: set[str] = set()
         self._grace_until_s = -float("inf")
+        self._many_silent_grace_over_s = -float("inf")  # one such grace, then the silent ones are judged
         self._router_started_s: float | None = None  # a restarted router no Health has passed yet
         self._lock = threading.Lock()
 
@@ -198,5 +208,14 @@ class Watchdog:
             out = [(name, verdict.detail) for name, verdict in verdicts.items()
                    if verdict.hung and name not in self._condemned
                    and (verdict.status == "stalled" or bus_works)]
+            silent = [name for name, _ in out if verdicts[name].status == "silent"]
+            if len(silent) >= self.settings.many_silent_at_once and now_s >= self._many_silent_grace_over_s:
+                grace = self.settings.health_timeout_s
+                for name in silent:
+                    watched[name].grace(now_s, grace)
+                self._many_silent_grace_over_s = now_s + 2 * grace   # still silent after it: restarted
+                LOG.warning("%s fell silent at once: a starved machine rather than %d hangs; judging them "
+                            "again in %.1f s", ", ".join(sorted(silent)), len(silent), grace)
+                out = [(name, detail) for name, detail in out if name not in silent]
             self._condemned.update(name for name, _ in out)
             return out

@@ -145,3 +145,38 @@ def test_a_loop_that_never_turned_is_starting_and_gets_the_startup_limit() -> No
     feed(watch, 5.25, 7.0, lambda t: 0, lambda t: int(t * 30), seq0=30)
     verdict = watch.assess(7.0)
     assert verdict.status == "stalled" and "progress stuck at 0" in verdict.detail
+
+
+def test_many_services_silent_at_once_get_one_more_timeout_then_the_still_silent_ones_restart() -> None:
+    """Three (many_silent_at_once) falling silent in one check while the bus works (sim's Health comes
+    through): a starved machine, not three hangs. One more health_timeout_s; who is still silent then
+    is restarted; who spoke again is not."""
+    dog = Watchdog(SETTINGS)
+    names = ("sim", "reid", "motion", "recorder")
+    for name in names:
+        dog.started(name, 0.0)
+    seq = 0
+    for t in (0.25, 0.5, 0.75, 1.0):
+        for name in names:
+            seq += 1
+            dog.on_health(health(seq, seq, seq, name), t)
+    for t in (1.25, 1.5, 1.75, 2.0, 2.1):
+        seq += 1
+        dog.on_health(health(seq, seq, seq, "sim"), t)
+    assert dog.hung(2.1, names) == []                       # reid, motion, recorder: 1.1 s silent at once
+    dog.on_health(health(seq + 1, seq + 1, seq + 1, "reid"), 2.5)    # reid was only starved
+    for t in (2.25, 2.5, 2.75, 3.0, 3.2):
+        seq += 1
+        dog.on_health(health(seq, seq, seq, "sim"), t)
+    assert sorted(name for name, _ in dog.hung(3.2, names)) == ["motion", "recorder"]
+
+
+def test_two_services_silent_at_once_are_two_hangs() -> None:
+    dog = Watchdog(SETTINGS)
+    names = ("sim", "reid", "motion")
+    for name in names:
+        dog.started(name, 0.0)
+        dog.on_health(health(1, 1, 1, name), 0.5)
+    for seq, t in enumerate((1.0, 1.5, 1.75), start=2):
+        dog.on_health(health(seq, seq, seq, "sim"), t)
+    assert sorted(name for name, _ in dog.hung(1.75, names)) == ["motion", "reid"]
