@@ -21,7 +21,8 @@ Modes, decided on every frame:
   ``Reacquired``): the PSR can recover on background or another person.
 * idle — anything else (PL < 2): the body's look is refreshed (``services.reid.bodyreid``) at
   ``body.refresh_hz`` while the tracker is sure (PL = 0, learning), and at PL 0 the identity
-  check (``services.reid.identity``) detects faces at a low rate and judges the one on the box.
+  check (``services.reid.identity``) detects faces at a low rate, in the box's head band and
+  beside it only, and judges the one on the box.
 
 The body re-identifier works beside the face (``services.reid.bodyreid``): it is enrolled on the
 frames of the face enrolment and searched at PL = 2 on the same detections. A face match wins;
@@ -36,6 +37,7 @@ import threading
 import time
 import uuid
 from dataclasses import replace
+from functools import partial
 
 import numpy as np
 
@@ -45,9 +47,9 @@ from services.reid.bodymatch import BodyGallery
 from services.reid.bodyreid import BodyReid
 from services.reid.bodyseg import BoxTuple, UpperBody, depth_in_metres, segment_upper_body
 from services.reid.enrol import Enrolment, EnrolStatus
-from services.reid.faces import Face
+from services.reid.faces import Face, detect_in
 from services.reid.gallery import Gallery
-from services.reid.identity import IdentityChecker, ScoredFace, nose_offset
+from services.reid.identity import IdentityChecker, LazyFace, nose_offset
 from services.reid.settings import ReidSettings
 from services.reid.steps import Mode, Sighting, StepResult
 from shared.schemas import RGBDFrame, TargetTrack
@@ -224,7 +226,7 @@ class ReidCore:
                      now_s: float) -> StepResult:
         assert self.gallery is not None
         usable = [f for f in faces if f.box[2] >= self.settings.min_face_px]
-        scored = [(face, self.gallery.similarity(self.models.embed(frame.rgb, face))) for face in usable]
+        scored = [(face, self._similarity(frame.rgb, face)) for face in usable]
         best_face, best_score = max(scored, key=lambda fs: fs[1], default=(None, -1.0))
         LOG.debug("frame %d: %d faces, best similarity %.3f (streak %d)", frame.seq, len(usable),
                   best_score, self._streak)
@@ -270,17 +272,22 @@ class ReidCore:
         self._awaiting_tracker_until = now_s + self.settings.reacquire_hold_s
         return StepResult(Mode.VERIFYING, correction=self._sighting(frame, face, depth_m, score))
 
+    def _similarity(self, rgb: np.ndarray, face: Face) -> float:
+        assert self.gallery is not None
+        return self.gallery.similarity(self.models.embed(rgb, face))
+
     def _check_identity(self, frame: RGBDFrame, now_s: float, result: StepResult) -> StepResult:
         """Idle at PL 0: now and then, is the face on the tracked box hers?"""
         track = self._last_track
         if (self.gallery is None or track is None or track.pl != 0
                 or now_s - self._last_track_s > self.settings.track_stale_s or not self.identity.due(now_s)):
             return result
-        scored = [ScoredFace(face.box, self.gallery.similarity(self.models.embed(frame.rgb, face)),
-                             nose_offset(face.landmarks))
-                  for face in self.models.detect(frame.rgb) if face.box[2] >= self.settings.identity.min_face_px]
         box = (track.box.x, track.box.y, track.box.w, track.box.h)
-        result.identity = self.identity.judge(track.track_id, box, scored)
+        region = self.identity.region(box, *self._size(frame))
+        faces = [] if region is None else detect_in(self.models, frame.rgb, region)
+        seen = [LazyFace(face.box, nose_offset(face.landmarks), partial(self._similarity, frame.rgb, face))
+                for face in faces if face.box[2] >= self.settings.identity.min_face_px]
+        result.identity = self.identity.judge(track.track_id, box, seen)
         result.identity_frame_seq, result.identity_stamp_ns = frame.seq, frame.stamp_ns
         return result
 

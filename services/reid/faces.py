@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import logging
 from dataclasses import dataclass
+from typing import Protocol
 
 import cv2
 import numpy as np
@@ -22,6 +23,8 @@ LOG = logging.getLogger(__name__)
 
 EMBEDDING_DIM = 128
 SFACE_INPUT = "data"
+REGION_GRID = 32
+"""YuNet's coarsest stride: a region's corners are put on this grid (:func:`detect_in`)."""
 
 
 @dataclass(frozen=True)
@@ -40,6 +43,12 @@ class Face:
     @property
     def area(self) -> float:
         return self.box[2] * self.box[3]
+
+    def shifted(self, dx: float, dy: float) -> Face:
+        """The same face in an image whose origin lies at (-dx, -dy) from this one's (a crop's face
+        back in the whole frame)."""
+        x, y, w, h = self.box
+        return Face((x + dx, y + dy, w, h), self.landmarks + np.array([dx, dy], np.float32), self.score)
 
 
 class FaceDetector:
@@ -72,6 +81,29 @@ class FaceDetector:
             if r[2] > 0 and r[3] > 0
         ]
         return sorted(faces, key=lambda face: -face.score)
+
+
+class Detects(Protocol):
+    def detect(self, rgb: np.ndarray) -> list[Face]: ...
+
+
+def detect_in(detector: Detects, rgb: np.ndarray, region: tuple[int, int, int, int]) -> list[Face]:
+    """Faces in the ``region`` (x0, y0, x1, y1) of an RGB image, in the whole image's coordinates.
+
+    The crop is detected at its own size (YuNet follows the input), at a fraction of the whole
+    frame's cost (the cost follows the pixel count). Its corners are widened to multiples of
+    ``REGION_GRID`` pixels, so that the detector's grid of anchors lies where it lies on the whole
+    frame: unaligned, the box of a 200-px face moved by up to 12 px with the crop's origin."""
+    height, width = rgb.shape[:2]
+    grid = REGION_GRID
+    x0, y0 = max(0, region[0] // grid * grid), max(0, region[1] // grid * grid)
+    x1, y1 = min(width, -(-region[2] // grid) * grid), min(height, -(-region[3] // grid) * grid)
+    if x1 <= x0 or y1 <= y0:
+        return []
+    if (x0, y0, x1, y1) == (0, 0, width, height):
+        return detector.detect(rgb)
+    crop = np.ascontiguousarray(rgb[y0:y1, x0:x1])
+    return [face.shifted(float(x0), float(y0)) for face in detector.detect(crop)]
 
 
 class FaceEmbedder:

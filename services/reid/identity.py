@@ -19,12 +19,21 @@ confirmation (``crowded_rate_hz``), and judges the face on the box:
 "On the box": the face centre lies within the box's width and at most ``head_reach`` box heights
 above its top, in its upper ``upper_share`` (the box is the upper body, the face at its top).
 The body appearance and height are not part of the check yet (docs/reid.md).
+
+Cost: faces are detected only in :meth:`IdentityChecker.region`, the box's head band widened by
+``near_widths`` box widths on each side (where a second person near the box shows), not in the
+whole frame; and a face is embedded only when the verdict needs its similarity
+(:class:`LazyFace`): the face on the box first, the others only if that one fails. YuNet on the
+whole 640x480 frame took ~29 ms of CPU, on a 189x234 head band ~4 ms; SFace ~27 ms a face.
 """
 
 from __future__ import annotations
 
+import math
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
-from typing import Literal
+from functools import cached_property
+from typing import Literal, Protocol
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -60,6 +69,29 @@ class IdentitySettings(BaseModel):
     head_reach: float = Field(default=0.3, ge=0.0, description="a face centre may lie this many box heights above "
                               "the box top and still be on the box")
     upper_share: float = Field(default=0.5, gt=0.0, le=1.0, description="... or in this upper share of the box")
+    near_widths: float | None = Field(
+        default=0.5, ge=0.0,
+        description="faces are detected only in the box's head band (head_reach above its top to upper_share "
+        "down) widened by this many box widths on each side, where a second person near the box shows; a face "
+        "farther away neither raises the rate nor counts as hers elsewhere. None = the whole frame (issue 18: the "
+        "whole-frame check cost 6-9 % of a core at PL 0 in lab.reid.bodybench, the goal is < 5 %)")
+    region_margin: float = Field(
+        default=0.1, ge=0.0,
+        description="box heights added around that band on every side, so that a face whose centre lies on its "
+        "edge is whole in it (faces on simulated boxes measured ~0.17 box heights tall)")
+
+
+class JudgedFace(Protocol):
+    """A detected face as the judge sees it: :class:`ScoredFace` or :class:`LazyFace`."""
+
+    @property
+    def box(self) -> BoxTuple: ...
+
+    @property
+    def similarity(self) -> float: ...
+
+    @property
+    def nose_offset(self) -> float: ...
 
 
 @dataclass(frozen=True)
@@ -75,6 +107,24 @@ class ScoredFace:
     def center(self) -> tuple[float, float]:
         x, y, w, h = self.box
         return (x + w / 2.0, y + h / 2.0)
+
+
+class LazyFace:
+    """A detected face whose similarity to the gallery is computed (one SFace run, ~27 ms of CPU) only
+    when the judge first asks for it: the faces the verdict does not need are never embedded."""
+
+    def __init__(self, box: BoxTuple, nose_offset: float, similarity: Callable[[], float]) -> None:
+        self.box = box
+        self.nose_offset = nose_offset
+        self._similarity = similarity
+
+    @cached_property
+    def similarity(self) -> float:
+        return self._similarity()
+
+    @property
+    def embedded(self) -> bool:
+        return "similarity" in self.__dict__
 
 
 def nose_offset(landmarks: ArrayLike) -> float:
@@ -121,20 +171,37 @@ class IdentityChecker:
         if crowded:
             self._next_s = min(self._next_s, self._last_s + 1.0 / self.settings.crowded_rate_hz)
 
-    def on_box(self, face: ScoredFace, box: BoxTuple) -> bool:
-        cx, cy = face.center
+    def on_box(self, face: JudgedFace, box: BoxTuple) -> bool:
         x, y, w, h = box
+        fx, fy, fw, fh = face.box
+        cx, cy = fx + fw / 2.0, fy + fh / 2.0
         s = self.settings
         return x <= cx <= x + w and y - s.head_reach * h <= cy <= y + s.upper_share * h
 
-    def judge(self, track_id: int, box: BoxTuple, faces: list[ScoredFace]) -> IdentityVerdict | None:
-        """The verdict on the tracked ``box`` given the faces detected in its frame (None: no evidence)."""
+    def region(self, box: BoxTuple, width: int, height: int) -> tuple[int, int, int, int] | None:
+        """Where faces are detected for a check of ``box`` in a ``width`` x ``height`` image: (x0, y0,
+        x1, y1) in pixels, clipped to the image; None when too little of it is left to hold a usable face."""
+        s = self.settings
+        if s.near_widths is None:
+            return (0, 0, width, height)
+        x, y, w, h = box
+        side, margin = s.near_widths * w + s.region_margin * h, s.region_margin * h
+        x0, x1 = max(0, math.floor(x - side)), min(width, math.ceil(x + w + side))
+        y0 = max(0, math.floor(y - (s.head_reach * h + margin)))
+        y1 = min(height, math.ceil(y + s.upper_share * h + margin))
+        if x1 - x0 < s.min_face_px or y1 - y0 < s.min_face_px:
+            return None
+        return (x0, y0, x1, y1)
+
+    def judge(self, track_id: int, box: BoxTuple, faces: Sequence[JudgedFace]) -> IdentityVerdict | None:
+        """The verdict on the tracked ``box`` given the faces detected in its frame (None: no evidence).
+        Similarities are read only as the verdict needs them: the face on the box, then, if it fails,
+        the others (to find hers elsewhere)."""
         s = self.settings
         if track_id != self._track_id:
             self._track_id, self._failed_run = track_id, 0
         usable = [f for f in faces if f.box[2] >= s.min_face_px]
         on_box = [f for f in usable if self.on_box(f, box)]
-        elsewhere = [f for f in usable if f not in on_box and f.similarity >= self.match_threshold]
         self._set_crowded(len(usable) > 1)
         if not on_box:
             return None
@@ -146,6 +213,7 @@ class IdentityChecker:
         if face.similarity >= s.mismatch_similarity or face.nose_offset > s.max_nose_offset:
             return None   # a face of hers seen badly (turned, small), or not: no evidence either way
         self._failed_run += 1
+        elsewhere = [f for f in usable if not self.on_box(f, box) and f.similarity >= self.match_threshold]
         if elsewhere:
             best = max(elsewhere, key=lambda f: f.similarity)
             return IdentityVerdict("mismatch", track_id, face.similarity,

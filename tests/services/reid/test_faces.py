@@ -6,6 +6,7 @@ import cv2
 import numpy as np
 
 from services.reid.alignment import SFACE_TEMPLATE, align_face, similarity_transform
+from services.reid.faces import detect_in
 from services.reid.gallery import Gallery
 from services.reid.settings import ReidSettings
 from tests.services.reid.conftest import enrol_from_images
@@ -97,3 +98,21 @@ def test_embeddings_are_unit_vectors_and_deterministic(face_models, astronaut) -
     assert first.shape == (128,) and first.dtype == np.float32
     assert abs(float(np.linalg.norm(first)) - 1.0) < 1e-5
     np.testing.assert_array_equal(first, second)
+
+
+def test_a_face_found_in_a_region_is_the_one_found_in_the_whole_frame(face_models, langer_frames) -> None:
+    # the photo on a larger grey canvas, as a person in a camera frame; the region around her face
+    photo = langer_frames[5]
+    canvas = np.full((photo.shape[0] + 200, photo.shape[1] + 300, 3), 90, np.uint8)
+    canvas[120:120 + photo.shape[0], 170:170 + photo.shape[1]] = photo
+    whole = _largest(face_models, canvas)
+    assert whole is not None
+    x, y, w, h = whole.box
+    region = (int(x - w), int(y - h / 2), int(x + 2 * w), int(y + 1.5 * h))
+    found = detect_in(face_models, canvas, region)
+    assert len(found) == 1
+    (face,) = found
+    assert np.allclose(face.box, whole.box, atol=1.0) and np.allclose(face.landmarks, whole.landmarks, atol=1.0)
+    same = float(face_models.embed(canvas, face) @ face_models.embed(canvas, whole))
+    assert same > 0.99, same   # the same embedding: the check is as sure on the region as on the frame
+    assert detect_in(face_models, canvas, (0, 0, int(x - w / 2), canvas.shape[0])) == []   # beside her: none

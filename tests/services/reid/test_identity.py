@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from services.reid.identity import IdentityChecker, IdentitySettings, ScoredFace, nose_offset
+from services.reid.identity import IdentityChecker, IdentitySettings, LazyFace, ScoredFace, nose_offset
 
 BOX = (100.0, 100.0, 80.0, 160.0)          # the tracked upper body
 ON_BOX = (125.0, 70.0, 30.0, 30.0)         # a face at its top (centre 140, 85: above the box top, in reach)
@@ -73,3 +73,44 @@ def test_checks_run_at_the_low_rate_and_faster_while_a_second_face_is_in_view() 
     c.judge(0, BOX, [ScoredFace(ON_BOX, 0.7)])                                 # alone with her again
     assert [t / 8 for t in range(9, 24) if c.due(t / 8)] == [1.25, 2.25]
     assert not checker(enabled=False).due(0.0)
+
+
+def test_faces_are_looked_for_in_the_head_band_and_beside_it_only() -> None:
+    c = checker(near_widths=0.5, region_margin=0.1)
+    # the box 80 wide, 160 tall: 0.5 widths + 0.1 heights to each side, 0.3 + 0.1 heights above the top,
+    # down to 0.5 + 0.1 heights below it
+    assert c.region(BOX, 640, 480) == (44, 36, 236, 196)
+    assert c.judge(0, BOX, [ScoredFace(ON_BOX, 0.7)]) is not None   # the face on the box lies in it
+    x0, y0, x1, y1 = c.region(BOX, 640, 480) or (0, 0, 0, 0)
+    fx, fy, fw, fh = ON_BOX
+    assert x0 <= fx and fx + fw <= x1 and y0 <= fy and fy + fh <= y1
+    assert c.region((600.0, 0.0, 80.0, 160.0), 640, 480) == (544, 0, 640, 96)   # clipped to the image
+    assert c.region((700.0, 100.0, 80.0, 160.0), 640, 480) is None             # off the image: nothing
+    assert checker(near_widths=None).region(BOX, 640, 480) == (0, 0, 640, 480)
+
+
+class Counted:
+    """A face whose similarity counts how often it was asked for (an SFace run each, in the service)."""
+
+    def __init__(self, box: tuple[float, float, float, float], similarity: float) -> None:
+        self.calls = 0
+        self.face = LazyFace(box, 0.0, self._score)
+        self._value = similarity
+
+    def _score(self) -> float:
+        self.calls += 1
+        return self._value
+
+
+def test_only_the_faces_the_verdict_needs_are_embedded() -> None:
+    c = checker()
+    mine, other = Counted(ON_BOX, 0.7), Counted(ELSEWHERE, 0.1)
+    verdict = c.judge(0, BOX, [other.face, mine.face])
+    assert verdict is not None and verdict.verdict == "confirmed"
+    assert (mine.calls, other.calls) == (1, 0) and not other.face.embedded   # hers on the box decides
+    # the face on the box is not hers: now the other one is looked at (is hers elsewhere?), once
+    impostor, her = Counted(ON_BOX, 0.05), Counted(ELSEWHERE, 0.8)
+    verdict = c.judge(0, BOX, [impostor.face, her.face])
+    assert verdict is not None and verdict.verdict == "mismatch"
+    assert (impostor.calls, her.calls) == (1, 1)
+    assert c.judge(0, BOX, [Counted(ELSEWHERE, 0.8).face]) is None   # nothing on the box: no verdict
