@@ -14,7 +14,10 @@ wall time; the search rate counts the body decisions made per wall second, and C
 the searching run's CPU over its searches (frame decoding included), which the load changes much
 less than the rate: 1000 / it bounds the rate one free core sustains. ``--embedding-dir``
 adds the learned body embedding (every candidate of every search and every refreshed look is
-embedded).
+embedded). Each run also prints the CPU of the face detection and embedding calls (process CPU
+time during the calls, OpenCV's threads included) and how many ran; ``--identity-whole-frame``
+runs the identity check at PL 0 on the whole frame, as it did before it looked only in the
+tracked box's head band.
 """
 
 from __future__ import annotations
@@ -28,7 +31,7 @@ import numpy as np
 from services.reid.body import describe
 from services.reid.bodyembed import BodyEmbedder, body_embedder
 from services.reid.core import ReidCore
-from services.reid.faces import FaceModels
+from services.reid.faces import Face, FaceModels
 from services.reid.gallery import Gallery
 from services.reid.models import locate_models
 from services.reid.people import find_people
@@ -63,10 +66,42 @@ def enrolled(models: FaceModels, frames: list[tuple[RGBDFrame, GroundTruth]], se
                    body_looks=np.stack(looks), body_anchors=len(looks))
 
 
+class TimedFaces:
+    """The face models with the process CPU time (OpenCV's worker threads included) their calls take."""
+
+    def __init__(self, models: FaceModels) -> None:
+        self.models = models
+        self.recognizer_sha256 = models.recognizer_sha256
+        self.cpu_s = {"detect": 0.0, "embed": 0.0}
+        self.calls = {"detect": 0, "embed": 0}
+
+    def warm_up(self) -> None:
+        self.models.warm_up()
+
+    def _count(self, kind: str, start: float) -> None:
+        self.cpu_s[kind] += time.process_time() - start
+        self.calls[kind] += 1
+
+    def detect(self, rgb: np.ndarray) -> list[Face]:
+        start = time.process_time()
+        try:
+            return self.models.detect(rgb)
+        finally:
+            self._count("detect", start)
+
+    def embed(self, rgb: np.ndarray, face: Face) -> np.ndarray:
+        start = time.process_time()
+        try:
+            return self.models.embed(rgb, face)
+        finally:
+            self._count("embed", start)
+
+
 def service_cpu(models: FaceModels, gallery: Gallery, frames: list[tuple[RGBDFrame, GroundTruth]], pl: PersonLost,
                 duration: float, fps: float, settings: ReidSettings,
                 embedder: BodyEmbedder | None = None) -> dict[str, float]:
-    core = ReidCore(settings, models, gallery, embedder)
+    timed = TimedFaces(models)
+    core = ReidCore(settings, timed, gallery, embedder)
     bus = MemoryBus()
     publishing, searches = 0.0, 0
     with ServiceRuntime("reid", BusSettings(), bus=bus, handle_signals=False) as rt, \
@@ -94,7 +129,9 @@ def service_cpu(models: FaceModels, gallery: Gallery, frames: list[tuple[RGBDFra
         busy = time.process_time() - cpu_start - publishing
     return {"cpu": busy / wall, "frames": float(seq), "searches_per_s": searches / wall,
             "cpu_ms_per_search": 1e3 * busy / searches if searches else float("nan"),
-            "looks": float(len(core.body.gallery))}
+            "looks": float(len(core.body.gallery)),
+            **{f"{kind}_calls": float(n) for kind, n in timed.calls.items()},
+            **{f"{kind}_cpu": cpu / wall for kind, cpu in timed.cpu_s.items()}}
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -104,9 +141,14 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--duration", type=float, default=10.0, help="seconds per service run")
     parser.add_argument("--fps", type=float, default=30.0, help="camera frame rate")
     parser.add_argument("--embedding-dir", type=Path, help="the learned body embedding's model folder")
+    parser.add_argument("--identity-whole-frame", action="store_true",
+                        help="the identity check detects faces in the whole frame (identity.whole_frame), "
+                             "as before issue 18's cost work, instead of in the box's head band")
     args = parser.parse_args(argv)
     models = FaceModels(locate_models())
     base = ReidSettings()
+    if args.identity_whole_frame:
+        base = base.model_copy(update={"identity": base.identity.model_copy(update={"whole_frame": True})})
     embedder = body_embedder(args.embedding_dir, base.body.embedding_model, base.body.embedding_threads)
     frames = render(args.scenario, 4.0, 6.0)
     gallery = enrolled(models, frames, base)
@@ -119,7 +161,9 @@ def main(argv: list[str] | None = None) -> int:
         print(f"service {label} at {args.fps:g} fps for {args.duration:g} s: "  # noqa: T201 - the bench's output
               f"CPU {100 * figures['cpu']:.1f} % of one core, {figures['searches_per_s']:.1f} body searches/s "
               f"({figures['cpu_ms_per_search']:.1f} ms CPU a search, frames included), "
-              f"{figures['frames']:.0f} frames, gallery of {figures['looks']:.0f} body looks")
+              f"{figures['frames']:.0f} frames, gallery of {figures['looks']:.0f} body looks; of it face detection "
+              f"{100 * figures['detect_cpu']:.1f} % ({figures['detect_calls']:.0f} runs), face embedding "
+              f"{100 * figures['embed_cpu']:.1f} % ({figures['embed_calls']:.0f} runs)")
     return 0
 
 

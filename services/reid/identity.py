@@ -69,12 +69,14 @@ class IdentitySettings(BaseModel):
     head_reach: float = Field(default=0.3, ge=0.0, description="a face centre may lie this many box heights above "
                               "the box top and still be on the box")
     upper_share: float = Field(default=0.5, gt=0.0, le=1.0, description="... or in this upper share of the box")
-    near_widths: float | None = Field(
+    near_widths: float = Field(
         default=0.5, ge=0.0,
         description="faces are detected only in the box's head band (head_reach above its top to upper_share "
         "down) widened by this many box widths on each side, where a second person near the box shows; a face "
-        "farther away neither raises the rate nor counts as hers elsewhere. None = the whole frame (issue 18: the "
-        "whole-frame check cost 6-9 % of a core at PL 0 in lab.reid.bodybench, the goal is < 5 %)")
+        "farther away neither raises the rate nor counts as hers elsewhere (issue 18: the whole-frame check "
+        "took re-id at PL 0 to 3.5-9 % of a core in lab.reid.bodybench, the goal is < 5 %)")
+    whole_frame: bool = Field(default=False, description="detect in the whole frame instead (the check before "
+                              "issue 18's cost work: every face in view raises the rate)")
     region_margin: float = Field(
         default=0.1, ge=0.0,
         description="box heights added around that band on every side, so that a face whose centre lies on its "
@@ -182,7 +184,7 @@ class IdentityChecker:
         """Where faces are detected for a check of ``box`` in a ``width`` x ``height`` image: (x0, y0,
         x1, y1) in pixels, clipped to the image; None when too little of it is left to hold a usable face."""
         s = self.settings
-        if s.near_widths is None:
+        if s.whole_frame:
             return (0, 0, width, height)
         x, y, w, h = box
         side, margin = s.near_widths * w + s.region_margin * h, s.region_margin * h

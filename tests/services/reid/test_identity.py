@@ -86,7 +86,7 @@ def test_faces_are_looked_for_in_the_head_band_and_beside_it_only() -> None:
     assert x0 <= fx and fx + fw <= x1 and y0 <= fy and fy + fh <= y1
     assert c.region((600.0, 0.0, 80.0, 160.0), 640, 480) == (544, 0, 640, 96)   # clipped to the image
     assert c.region((700.0, 100.0, 80.0, 160.0), 640, 480) is None             # off the image: nothing
-    assert checker(near_widths=None).region(BOX, 640, 480) == (0, 0, 640, 480)
+    assert checker(whole_frame=True).region(BOX, 640, 480) == (0, 0, 640, 480)
 
 
 class Counted:
