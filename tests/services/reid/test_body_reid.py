@@ -167,25 +167,17 @@ def test_a_face_that_is_not_hers_vetoes_the_body_and_raises_the_risk(tmp_path: P
         assert r.core.body.gallery.risk > 0.9   # whoever wears this look now needs more than it
 
 
-def test_a_near_profile_face_vetoes_nothing_and_leaves_the_risk(tmp_path: Path, stored: Gallery,
-                                                               studio: PeopleStudio) -> None:
-    """Her own face turned sideways scores low; it must not veto her body (nor set the risk to her score)."""
-    with rig(tmp_path, stored, studio) as r:
-        profile = np.array([[0.0, 0.0], [10.0, 0.0], [20.0, 5.0], [0.0, 10.0], [10.0, 10.0]])  # nose 1.5 eyes off
-        r.faces.faces = [_face_on_her_head(studio, profile)]
-        risk_before = r.core.body.gallery.risk
-        for _ in range(6):
-            r.step([BACK_TURNED], pl=2)
-        decision = r.core.body.last_decision
-        assert decision is not None and "a face on it is not the enrolled one" not in decision.reason
-        assert r.core.body.gallery.risk == risk_before
+PROFILE = np.array([[0.0, 0.0], [10.0, 0.0], [20.0, 5.0], [0.0, 10.0], [10.0, 10.0]])  # nose 1.5 eyes off
 
 
-def test_a_face_too_small_for_a_verdict_vetoes_nothing_and_leaves_the_risk(tmp_path: Path, stored: Gallery,
-                                                                           studio: PeopleStudio) -> None:
-    """A 30 px face is matched by the face search (>= 20 px) but says too little to call her someone else."""
+@pytest.mark.parametrize(("landmarks", "size"), [(PROFILE, 44.0), (np.zeros((5, 2)), 30.0)],
+                         ids=["near-profile", "too-small-for-a-verdict"])
+def test_a_face_that_says_too_little_vetoes_nothing_and_leaves_the_risk(
+        tmp_path: Path, stored: Gallery, studio: PeopleStudio, landmarks: np.ndarray, size: float) -> None:
+    """Her own face turned sideways scores low, and so may a 30 px one (the face search matches from
+    20 px); neither may veto her body, nor set the risk to her score."""
     with rig(tmp_path, stored, studio) as r:
-        r.faces.faces = [_face_on_her_head(studio, np.zeros((5, 2)), size=30.0)]
+        r.faces.faces = [_face_on_her_head(studio, landmarks, size)]
         risk_before = r.core.body.gallery.risk
         for _ in range(6):
             r.step([BACK_TURNED], pl=2)
