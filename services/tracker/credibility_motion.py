@@ -78,6 +78,14 @@ class ConsistencySettings(BaseModel):
                     "in front of her, a backpack seen from behind, is not an occluder coming in)")
 
 
+def _near_share(depth: np.ndarray, rows: slice, cols: slice, depth_scale: float, target_depth_m: float,
+                gap_m: float, min_m: float) -> float:
+    """Share of every other pixel of ``depth[rows, cols]`` reading nearer than ``target_depth_m - gap_m``."""
+    metres = depth[rows.start:rows.stop:2, cols.start:cols.stop:2].astype(np.float32) * np.float32(depth_scale)
+    near = (metres >= min_m) & (metres < target_depth_m - gap_m)
+    return float(np.count_nonzero(near)) / metres.size
+
+
 def foreground_share(depth: np.ndarray, box: tuple[float, float, float, float], depth_scale: float,
                      target_depth_m: float, gap_m: float, min_m: float = 0.3) -> float:
     """Share of the box's pixels with a reading nearer than ``target_depth_m - gap_m`` (0 without
@@ -90,9 +98,7 @@ def foreground_share(depth: np.ndarray, box: tuple[float, float, float, float], 
     x1, y1 = min(int(math.ceil(x + w)), width), min(int(math.ceil(y + h)), height)
     if x1 <= x0 or y1 <= y0:
         return 0.0
-    metres = depth[y0:y1:2, x0:x1:2].astype(np.float32) * np.float32(depth_scale)
-    near = (metres >= min_m) & (metres < target_depth_m - gap_m)
-    return float(np.count_nonzero(near)) / metres.size
+    return _near_share(depth, slice(y0, y1), slice(x0, x1), depth_scale, target_depth_m, gap_m, min_m)
 
 
 def central_foreground_share(depth: np.ndarray, box: tuple[float, float, float, float], depth_scale: float,
@@ -105,10 +111,7 @@ def central_foreground_share(depth: np.ndarray, box: tuple[float, float, float, 
     region = central_region(box, depth.shape, fraction)
     if region is None:
         return 0.0
-    rows, cols = region
-    metres = depth[rows.start:rows.stop:2, cols.start:cols.stop:2].astype(np.float32) * np.float32(depth_scale)
-    near = (metres >= min_m) & (metres < target_depth_m - gap_m)
-    return float(np.count_nonzero(near)) / metres.size
+    return _near_share(depth, *region, depth_scale, target_depth_m, gap_m, min_m)
 
 
 @dataclass(frozen=True)
