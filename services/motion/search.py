@@ -1,8 +1,9 @@
 """Search after a loss: turn in place towards where she walked out of the image (pure, no I/O).
 
-    search = Search(SearchSettings(), half_fov_rad)
-    search.seen(position, radial_speed, bearing_rate, at_s, pose)   # every credible track
-    turn = search.turn(now_s, pose, dt)                            # stopped at PL 2: rad/s or None
+    search = Search(SearchSettings(enabled=True))
+    search.seen(position, radial_speed, bearing_rate, at_s, pose, depth_m)   # every credible track
+    search.lost(depth_m, at_s)                                              # every track at PL >= 1
+    turn = search.turn(now_s, pose, dt)                                     # stopped at PL 2: rad/s or None
 
 Its input is what motion already has: the last credible track's position in ``base_link``, the
 controller's estimates of her radial speed and bearing rate at that moment
@@ -111,7 +112,6 @@ class Search:
         self._phase = "look"
         self._phase_s = 0.0
         self._home_yaw = 0.0
-        self.searches = 0
 
     def lost(self, depth_m: float, at_s: float) -> None:
         """A track that is not credible (PL >= 1): soon after the loss, a depth that *jumps* nearer
@@ -169,7 +169,6 @@ class Search:
                 self._over = True          # hidden (in the view or behind something), or predicted back: stand
                 return None
             self._started_s, self._home_yaw, self._phase = now_s, pose.yaw, "look"
-            self.searches += 1
         if self._phase == "look" and (abs(bearing) <= s.facing_rad or now_s - self._started_s >= s.time_limit_s):
             self._phase, self._phase_s = "dwell", now_s
         if self._phase == "dwell" and now_s - self._phase_s >= s.dwell_s:
