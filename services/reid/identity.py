@@ -84,7 +84,7 @@ class IdentitySettings(BaseModel):
 
 
 class JudgedFace(Protocol):
-    """A detected face as the judge sees it: :class:`ScoredFace` or :class:`LazyFace`."""
+    """A detected face as the judge sees it (:class:`LazyFace`; tests give plain records)."""
 
     @property
     def box(self) -> BoxTuple: ...
@@ -94,21 +94,6 @@ class JudgedFace(Protocol):
 
     @property
     def nose_offset(self) -> float: ...
-
-
-@dataclass(frozen=True)
-class ScoredFace:
-    """A detected face (x, y, w, h) and its similarity to the gallery."""
-
-    box: BoxTuple
-    similarity: float
-    nose_offset: float = 0.0
-    """|nose tip - eyes' midpoint| / eye distance (0: frontal; :func:`nose_offset`)"""
-
-    @property
-    def center(self) -> tuple[float, float]:
-        x, y, w, h = self.box
-        return (x + w / 2.0, y + h / 2.0)
 
 
 class LazyFace:

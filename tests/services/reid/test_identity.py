@@ -2,11 +2,22 @@
 
 from __future__ import annotations
 
-from services.reid.identity import IdentityChecker, IdentitySettings, LazyFace, ScoredFace, nose_offset
+from dataclasses import dataclass
+
+from services.reid.identity import IdentityChecker, IdentitySettings, LazyFace, nose_offset
 
 BOX = (100.0, 100.0, 80.0, 160.0)          # the tracked upper body
 ON_BOX = (125.0, 70.0, 30.0, 30.0)         # a face at its top (centre 140, 85: above the box top, in reach)
 ELSEWHERE = (400.0, 80.0, 30.0, 30.0)
+
+
+@dataclass(frozen=True)
+class ScoredFace:
+    """A detected face (x, y, w, h) with its similarity already known (a JudgedFace)."""
+
+    box: tuple[float, float, float, float]
+    similarity: float
+    nose_offset: float = 0.0
 
 
 def checker(**update: object) -> IdentityChecker:
