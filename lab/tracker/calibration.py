@@ -25,7 +25,8 @@ import numpy as np
 
 from lab.tracker.experiments import OCCLUSION, overlaps_of
 from lab.tracker.results_io import read_messages
-from services.tracker.credibility import Credibility, CredibilitySettings
+from services.tracker.credibility import Credibility
+from services.tracker.credibility_settings import CredibilitySettings
 from shared.schemas import TargetTrack
 
 

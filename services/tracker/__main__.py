@@ -9,10 +9,11 @@ from collections.abc import Sequence
 
 from pydantic import BaseModel, ConfigDict, Field
 
+from services.tracker.adapter_settings import AdapterSettings
 from services.tracker.cores import tracker_factory
 from services.tracker.eco.settings import EcoSettings
 from services.tracker.following import Following, FollowingSettings
-from services.tracker.service import AdapterSettings, run
+from services.tracker.service import run
 from shared.node import Input, Node, run_node
 from shared.runtime import ServiceRuntime
 

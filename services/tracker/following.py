@@ -16,14 +16,11 @@ import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, field_validator
 
 from services.tracker.cores import DEFAULT_TRACKER, check_tracker, tracker_factory
-from services.tracker.credibility import (
-    Assessment,
-    Credibility,
-    CredibilitySettings,
-    psr,
-)
+from services.tracker.credibility import Assessment, Credibility
 from services.tracker.credibility_motion import Sighting, bearing_of, central_foreground_share, foreground_share
+from services.tracker.credibility_settings import CredibilitySettings
 from services.tracker.depth import INVALID_DEPTH, target_depth
+from services.tracker.psr import psr
 from shared.schemas import Box, TargetTrack
 
 DEFAULT_TAN_HALF_FOV = 0.5543

@@ -8,9 +8,8 @@ tracker is credible again), and re-id's ``IdentityCheck`` of the tracked box at 
 failed check gives PL 1 at once, a confirmed mismatch PL 2; checks of an older track are ignored).
 Output: one ``TargetTrack`` per processed frame on ``keys.tracks``.
 
-An init names the frame its box belongs to (``frame_seq``). The last ``frame_history`` processed
-frames are kept: the tracker starts on that exact frame if it is still there, waits (up to
-``init_wait_s``) if it has not arrived yet, and otherwise starts on the newest frame.
+An init names the frame its box belongs to (``frame_seq``): the tracker starts on that frame if it
+is among the last few (:mod:`services.tracker.inits`). The settings: :mod:`services.tracker.adapter_settings`.
 
 Dropped frames are counted from the gaps in the frames' ``seq``: that covers the frames
 overwritten in the latest-only slot *and* those lost on the way (Zenoh drops under congestion;
@@ -35,22 +34,19 @@ and the tracker goes on with the next good input:
 
 from __future__ import annotations
 
-import collections
 import logging
-import threading
 import time
 from collections.abc import Callable
 from contextlib import ExitStack
 from typing import Self
 
-import numpy as np
-from pydantic import BaseModel, ConfigDict, Field, model_validator
-
+from services.tracker.adapter_settings import AdapterSettings
 from services.tracker.following import BoxXYWH, Following, FrameVerdict
+from services.tracker.inits import InitSlot, NoTargetWatch
 from services.tracker.pl_log import PLChangeLog
-from shared.frame_gate import FrameGate, FrameLimits
-from shared.freshness import CaptureClock, FreshnessSettings
-from shared.plausibility import BoxLimits, Implausible, Rejections, check_box
+from shared.frame_gate import FrameGate
+from shared.freshness import CaptureClock
+from shared.plausibility import Implausible, Rejections, check_box
 from shared.runtime import ServiceRuntime
 from shared.schemas import Ack, Box, GroundTruth, IdentityCheck, Reacquired, RGBDFrame, TargetInit, TargetTrack
 
@@ -60,54 +56,9 @@ INIT_ALLOWANCE_S = 10.0
 """An ECO initialisation (feature extraction, factorised-convolution optimisation) takes 0.3-2.5 s
 here depending on the load; the loop shows no progress meanwhile, and may show none this long."""
 
-NO_TARGET_WARN_S = 1.0
 TRUTH_WAIT_S = 0.2
 """--init-from-groundtruth: how long a frame waits for its own GroundTruth (published just after it),
 so the frame the tracker starts on does not depend on which of the two arrived first."""
-"""Frames arrive but no target is known this long: say so, and how to give one (once per stretch)."""
-HOW_TO_GIVE_A_TARGET = (
-    "give one: a TargetInit on reid/init (re-id enrols the person's face, or a replayed recording "
-    "holds one), the tracker/init queryable, --init-box X,Y,W,H, or --init-from-groundtruth "
-    "(a dataset or the simulator publishing camera/groundtruth)")
-
-
-class AdapterSettings(BaseModel):
-    """How the adapter starts and feeds the tracker."""
-
-    model_config = ConfigDict(frozen=True, extra="forbid")
-
-    init_box: BoxXYWH | None = Field(
-        default=None, description="start on the first frame with this 0-based (x, y, w, h) box")
-    init_from_groundtruth: bool = Field(
-        default=False, description="start from the first GroundTruth box on keys.ground_truth")
-    frame_history: int = Field(
-        default=30, ge=1, description="processed frames kept so an init starts on its own frame")
-    init_wait_s: float = Field(
-        default=1.0, ge=0.0, description="how long an init waits for its frame before using the newest")
-    poll_timeout_s: float = Field(default=0.1, gt=0.0, description="wait for a frame per loop turn")
-    boxes: BoxLimits = Field(default_factory=BoxLimits, description="what an init box must satisfy")
-    frames: FrameLimits = Field(default_factory=FrameLimits, description="what a frame must satisfy")
-    freshness: FreshnessSettings = Field(default_factory=lambda: FreshnessSettings(max_age_s=1.0),
-                                         description="frames older than max_age_s (capture stamp) are skipped")
-    lockstep: bool = Field(
-        default=False, description="the frame source waits for this tracker's track of each frame (a simulator "
-        "in lockstep): no frame is judged stale by host time (at load 18 a frame that had waited 1.4 s for "
-        "a slow initialisation was skipped, and two runs of one seed parted there)")
-
-    @model_validator(mode="after")
-    def _one_start(self) -> AdapterSettings:
-        if self.init_box is not None and self.init_from_groundtruth:
-            raise ValueError("give either init_box or init_from_groundtruth, not both")
-        if self.init_box is not None and (self.init_box[2] <= 0 or self.init_box[3] <= 0):
-            raise ValueError(f"init_box width and height must be positive, got {self.init_box}")
-        return self
-
-
-class _PendingInit(BaseModel):
-    model_config = ConfigDict(frozen=True, extra="forbid")
-
-    init: TargetInit
-    queued_s: float
 
 
 class TrackerService:
@@ -119,15 +70,11 @@ class TrackerService:
         self.following = following
         self.settings = settings
         self._clock = clock
-        self._lock = threading.Lock()
-        self._pending: _PendingInit | None = None
-        self._history: collections.OrderedDict[int, np.ndarray] = collections.OrderedDict()
+        self._inits_due = InitSlot(settings.frame_history, settings.init_wait_s, clock)
         self._image_size: tuple[int, int] | None = None
         self._seq = 0
         self._ack_seq = 0
-        self.idle_frames = 0
-        self._idle_since: float | None = None  # first frame of the current stretch without a target
-        self._said_no_target = False
+        self._no_target = NoTargetWatch(clock, log)
         self.missed_frames = 0
         self._last_frame_seq: int | None = None
         self.ignored_reacquired = 0
@@ -166,8 +113,7 @@ class TrackerService:
         attack sends three forged inits every 60 ms; each used to replace the pending one)."""
         if self._image_size is not None and not self._plausible_init(init, self._image_size):
             return
-        with self._lock:
-            self._pending = _PendingInit(init=init, queued_s=self._clock())
+        self._inits_due.queue(init)
         log.info("init queued from %s: box %s for frame %d", init.source, init.box, init.frame_seq)
 
     def request_init(self, init: TargetInit) -> Ack:
@@ -231,22 +177,6 @@ class TrackerService:
                 return
             self._start_from_truth(truth)
 
-    def _take_init(self, frame: RGBDFrame) -> tuple[TargetInit, np.ndarray] | None:
-        """The pending init and the image to start on, if it is due on this frame."""
-        with self._lock:
-            pending = self._pending
-            if pending is None:
-                return None
-            wanted = pending.init.frame_seq
-            if wanted in self._history:
-                image = self._history[wanted]
-            elif frame.seq >= wanted or self._clock() - pending.queued_s > self.settings.init_wait_s:
-                image = frame.rgb
-            else:
-                return None
-            self._pending = None
-        return pending.init, image
-
     # --- one loop turn -----------------------------------------------------------------------------
     def poll(self, timeout: float | None = None) -> TargetTrack | None:
         """Wait for the newest frame, process it; the published track, or None."""
@@ -268,7 +198,7 @@ class TrackerService:
             log.exception("frame %d could not be tracked", frame.seq)
             return None
         finally:
-            self.rt.counters.dropped = self.missed_frames + self.idle_frames
+            self.rt.counters.dropped = self.missed_frames + self._no_target.frames
         if track is not None:
             self.rt.counters.frames_out += 1
         return track
@@ -302,8 +232,8 @@ class TrackerService:
                         size[1], size[0], self._image_size[1], self._image_size[0])
             self.following.stop()
         self._image_size = size
-        self._remember(frame)
-        due = self._take_init(frame)
+        self._inits_due.remember(frame)
+        due = self._inits_due.take(frame)
         if due is not None and not self._plausible_init(due[0], size):
             due = None
         verdict: FrameVerdict | None = None
@@ -324,9 +254,10 @@ class TrackerService:
                 if on_this_frame:
                     verdict = started
         if not self.following.active:
-            self._no_target()
+            self._no_target.frame()
+            self.rt.set_state("running", "waiting for a target")
             return None
-        self._idle_since, self._said_no_target = None, False
+        self._no_target.found()
         if verdict is None:
             verdict = self.following.step(frame.rgb, frame.stamp_ns / 1e9, frame.depth,
                                           frame.intrinsics.depth_scale, (frame.intrinsics.fx, frame.intrinsics.cx))
@@ -340,24 +271,6 @@ class TrackerService:
         if problem is not None:
             self.rejections.reject(problem, what=f"init from {init.source}")
         return problem is None
-
-    def _no_target(self) -> None:
-        self.idle_frames += 1
-        now = self._clock()
-        self._idle_since = now if self._idle_since is None else self._idle_since
-        if not self._said_no_target and now - self._idle_since >= NO_TARGET_WARN_S:
-            self._said_no_target = True
-            log.warning("frames arrive but there is no target (%d dropped in %.1f s); %s",
-                        self.idle_frames, now - self._idle_since, HOW_TO_GIVE_A_TARGET)
-        self.rt.set_state("running", "waiting for a target")
-
-    def _remember(self, frame: RGBDFrame) -> None:
-        with self._lock:
-            if self._history and frame.seq <= next(reversed(self._history)):
-                self._history.clear()  # the source restarted its numbering: old frames are another run
-            self._history[frame.seq] = frame.rgb
-            while len(self._history) > self.settings.frame_history:
-                self._history.popitem(last=False)
 
     def _publish(self, frame: RGBDFrame, verdict: FrameVerdict, received_s: float) -> TargetTrack:
         self._seq += 1

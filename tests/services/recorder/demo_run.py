@@ -17,9 +17,10 @@ from services.recorder.service import RecorderSettings, run_recorder
 from services.replay.service import ReplaySettings, run_replay
 from services.sim.render_file import render_to_mcap
 from services.sim.simulation import SimSettings
+from services.tracker.adapter_settings import AdapterSettings
 from services.tracker.eco import EcoSettings, EcoTracker
 from services.tracker.following import Following, FollowingSettings
-from services.tracker.service import AdapterSettings, run
+from services.tracker.service import run
 from shared.membus import MemoryBus
 from shared.recording.mcapfile import WriterSettings
 from shared.runtime import Counters, ServiceRuntime

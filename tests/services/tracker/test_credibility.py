@@ -4,7 +4,8 @@ from __future__ import annotations
 
 import pytest
 
-from services.tracker.credibility import Credibility, CredibilitySettings
+from services.tracker.credibility import Credibility
+from services.tracker.credibility_settings import CredibilitySettings
 
 # Small numbers so the scripted sequences stay readable.
 # The paper's arrows, PL 2 -> 0 on PSR included (the default leaves PL 2 to re-identification:

@@ -6,7 +6,7 @@ import math
 
 import numpy as np
 
-from services.tracker.credibility import Credibility, CredibilitySettings
+from services.tracker.credibility import Credibility
 from services.tracker.credibility_motion import (
     ConsistencySettings,
     MotionConsistency,
@@ -15,6 +15,7 @@ from services.tracker.credibility_motion import (
     central_foreground_share,
     foreground_share,
 )
+from services.tracker.credibility_settings import CredibilitySettings
 
 DT = 1.0 / 30.0
 SETTINGS = ConsistencySettings()

@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from services.tracker.credibility import CredibilitySettings
 from services.tracker.credibility_motion import ConsistencySettings
+from services.tracker.credibility_settings import CredibilitySettings
 from services.tracker.following import Following, FollowingSettings, NotInitialised
 from tests.services.tracker.fakes import TrackerFactory, exact_psr
 
@@ -22,7 +22,7 @@ def run(following: Following, frames: int) -> list:
 
 
 def test_fake_response_has_requested_psr() -> None:
-    from services.tracker.credibility import psr
+    from services.tracker.psr import psr
     from tests.services.tracker.fakes import response_with_psr
     assert psr(response_with_psr(10.0)) == pytest.approx(exact_psr(10.0), rel=1e-6)
     assert exact_psr(10.0) == pytest.approx(10.0, rel=0.01)

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from lab.tracker.longterm import iou
-from services.tracker.credibility import CredibilitySettings
+from services.tracker.credibility_settings import CredibilitySettings
 from services.tracker.eco import EcoSettings, EcoTracker
 from services.tracker.following import Following, FollowingSettings
 from tests.services.tracker.synthetic import scene, target_box

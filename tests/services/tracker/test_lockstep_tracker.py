@@ -2,9 +2,10 @@
 
 from __future__ import annotations
 
+from services.tracker.adapter_settings import AdapterSettings
 from services.tracker.eco import EcoSettings, EcoTracker
 from services.tracker.following import Following, FollowingSettings
-from services.tracker.service import AdapterSettings, TrackerService
+from services.tracker.service import TrackerService
 from shared.membus import MemoryBus
 from shared.runtime import ServiceRuntime
 from shared.schemas import RGBDFrame, TargetTrack

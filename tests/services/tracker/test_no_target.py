@@ -7,9 +7,11 @@ import logging
 import numpy as np
 import pytest
 
-from services.tracker.credibility import CredibilitySettings
+from services.tracker.adapter_settings import AdapterSettings
+from services.tracker.credibility_settings import CredibilitySettings
 from services.tracker.following import Following, FollowingSettings
-from services.tracker.service import NO_TARGET_WARN_S, AdapterSettings, TrackerService
+from services.tracker.inits import NO_TARGET_WARN_S
+from services.tracker.service import TrackerService
 from shared.membus import MemoryBus
 from shared.runtime import ServiceRuntime
 from shared.schemas import Box, CameraIntrinsics, RGBDFrame, TargetInit

@@ -8,13 +8,9 @@ import numpy as np
 import pytest
 from pydantic import ValidationError
 
-from services.tracker.credibility import (
-    Credibility,
-    CredibilitySettings,
-    aver_weights,
-    psr,
-    update_psr_aver,
-)
+from services.tracker.credibility import Credibility
+from services.tracker.credibility_settings import CredibilitySettings
+from services.tracker.psr import aver_weights, psr, update_psr_aver
 
 
 # --- eq. (1) ------------------------------------------------------------------------------------

@@ -8,9 +8,10 @@ from contextlib import contextmanager
 import numpy as np
 import pytest
 
-from services.tracker.credibility import CredibilitySettings
+from services.tracker.adapter_settings import AdapterSettings
+from services.tracker.credibility_settings import CredibilitySettings
 from services.tracker.following import Following, FollowingSettings
-from services.tracker.service import AdapterSettings, TrackerService
+from services.tracker.service import TrackerService
 from shared.codec import encode
 from shared.membus import MemoryBus
 from shared.runtime import ServiceRuntime
