@@ -19,7 +19,8 @@ keeps turning after her and her face is in view most of the time. Per fault, in 
 4. *follow again*: the first ``following`` command after the restart based on a track on the
    target (``tests.closed_loop.image_boxes.track_on_target``).
 
-The figures are logged as a table (``-o log_cli=true --log-cli-level=INFO``; README, "Faults").
+The figures are logged as a table (``-o log_cli=true --log-cli-level=INFO``; the latest run in the README,
+*Measured figures*; every run in docs/faults.md).
 """
 
 from __future__ import annotations
