@@ -22,7 +22,7 @@ from tests.procs import ROOT, ServiceProcess
 
 pytestmark = pytest.mark.integration
 
-RESTART_WITHIN_S = 2.5  # issue 14 asks 2 s; measured 1.6-2.1 s here (README, Faults)
+RESTART_WITHIN_S = 2.5  # issue 14 asks 2 s; measured 1.6-2.1 s when this bound was set (commit e08151f)
 TWO_MONITORS = ("      monitor: {args: [--period-s, '0.5']}\n"
                 "      other: {module: services.monitor, args: [--name, other]}\n")
 
