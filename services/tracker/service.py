@@ -11,12 +11,14 @@ Output: one ``TargetTrack`` per processed frame on ``keys.tracks``.
 An init names the frame its box belongs to (``frame_seq``): the tracker starts on that frame if it
 is among the last few (:mod:`services.tracker.inits`). The settings: :mod:`services.tracker.adapter_settings`.
 
-Dropped frames are counted from the gaps in the frames' ``seq``: that covers the frames
-overwritten in the latest-only slot *and* those lost on the way (Zenoh drops under congestion;
-the service never sees them). A ``seq`` that goes back means the source restarted: no gap is
-counted then. Frames that arrive before any target is known are counted as dropped too (nothing
-to track); frames the tracker cannot process are logged and counted as rejected, and the loop
-goes on. So every frame a source numbered is a TargetTrack, dropped, or rejected.
+Dropped frames are counted from the gaps in the ``seq`` of the frames taken (admitted and
+processed): that covers the frames overwritten in the latest-only slot *and* those lost on the
+way (Zenoh drops under congestion; the service never sees them). A ``seq`` that goes back means
+the source restarted: no gap is counted then. A refused frame moves none of this (its ``seq`` may
+be forged): it only fills a place in the next gap (:mod:`services.tracker.accounting`). Frames
+that arrive before any target is known are counted as dropped too (nothing to track); frames the
+tracker cannot process are logged and counted as rejected, and the loop goes on. So every frame
+a source numbered is a TargetTrack, dropped, or rejected.
 
 Bad input is refused at the door and counted per kind in ``Health`` (``shared.plausibility``),
 and the tracker goes on with the next good input:
@@ -40,6 +42,7 @@ from collections.abc import Callable
 from contextlib import ExitStack
 from typing import Self
 
+from services.tracker.accounting import FrameAccount
 from services.tracker.adapter_settings import AdapterSettings
 from services.tracker.following import BoxXYWH, Following, FrameVerdict
 from services.tracker.inits import InitSlot, NoTargetWatch
@@ -75,8 +78,7 @@ class TrackerService:
         self._seq = 0
         self._ack_seq = 0
         self._no_target = NoTargetWatch(clock, log)
-        self.missed_frames = 0
-        self._last_frame_seq: int | None = None
+        self.frames = FrameAccount(log)
         self.ignored_reacquired = 0
         self.identity_failures = 0
         self.rejections = Rejections(rt.counters, log)
@@ -188,17 +190,20 @@ class TrackerService:
         self._collect_events()  # and what came while it waited: an init sent just before this frame starts on it
         self._await_truth_of(frame.seq)
         self.rt.counters.frames_in += 1
-        self._count_gap(frame.seq)
         if not self._admit(frame, received):
+            self.frames.refused(frame.seq)   # its seq may be forged: it moves no bookkeeping
             return None
         try:
             track = self.process(frame, received)
         except Exception:  # a bad frame must not stop the service; logged in full with its traceback
             self.rt.counters.rejected += 1
+            self.frames.refused(frame.seq)
             log.exception("frame %d could not be tracked", frame.seq)
             return None
+        else:
+            self.frames.taken(frame.seq)
         finally:
-            self.rt.counters.dropped = self.missed_frames + self._no_target.frames
+            self.rt.counters.dropped = self.frames.dropped + self._no_target.frames
         if track is not None:
             self.rt.counters.frames_out += 1
         return track
@@ -217,13 +222,6 @@ class TrackerService:
         if problem is not None:
             self.rejections.reject(problem, what=f"frame {frame.seq}")
         return problem is None
-
-    def _count_gap(self, seq: int) -> None:
-        last, self._last_frame_seq = self._last_frame_seq, seq
-        if last is not None and seq > last + 1:
-            self.missed_frames += seq - last - 1
-        elif last is not None and seq <= last:
-            log.info("frame seq went back from %d to %d: the source restarted", last, seq)
 
     def process(self, frame: RGBDFrame, received_s: float) -> TargetTrack | None:
         size = frame.rgb.shape[:2]
