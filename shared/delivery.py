@@ -121,6 +121,12 @@ class Latest(_Subscription, Generic[M]):
             self._slot = (key, payload)
             self._cond.notify()
 
+    @property
+    def waiting(self) -> bool:
+        """Whether a message arrived since the last read (it is not decoded here)."""
+        with self._cond:
+            return self._slot is not None
+
     def get(self, timeout: float | None = None) -> M | None:
         """The newest message not yet read, waiting up to ``timeout`` s; None if none arrived."""
         with self._cond:

@@ -30,6 +30,12 @@ class AdapterSettings(BaseModel):
     frames: FrameLimits = Field(default_factory=FrameLimits, description="what a frame must satisfy")
     freshness: FreshnessSettings = Field(default_factory=lambda: FreshnessSettings(max_age_s=1.0),
                                          description="frames older than max_age_s (capture stamp) are skipped")
+    init_track_max_age_s: float = Field(
+        default=0.3, gt=0.0, description="live (not lockstep): a frame whose track an initialisation made older "
+        "than this (host time since it was read) is not answered when a newer frame came meanwhile (counted "
+        "dropped; the newest is tracked next): motion refuses tracks older than its stale_after_s (0.3 s), and "
+        "took a first track 1.5 s old as fresh, as its clock's reference (after a 2.5 s initialisation it then "
+        "refused 3 s of tracks as stamped ahead), s")
     lockstep: bool = Field(
         default=False, description="the frame source waits for this tracker's track of each frame (a simulator "
         "in lockstep): no frame is judged stale by host time (at load 18 a frame that had waited 1.4 s for "

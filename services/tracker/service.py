@@ -1,24 +1,19 @@
 """The tracker's bus adapter around :class:`services.tracker.following.Following`.
 
-Inputs: frames (latest-only: never a stale frame), a
-``TargetInit`` (re-id after enrolment on ``keys.target_init``, an operator request through the
-``keys.tracker_init`` queryable, a ``--init-box``, or the first ``GroundTruth`` box), and
-``Reacquired`` from re-identification (accepted while PL >= 1, ignored while PL = 0 because the
-tracker is credible again), and re-id's ``IdentityCheck`` of the tracked box at PL 0 (issue 19: a
-failed check gives PL 1 at once, a confirmed mismatch PL 2; checks of an older track are ignored).
-Output: one ``TargetTrack`` per processed frame on ``keys.tracks``.
+Inputs: frames (latest-only: never a stale frame), a ``TargetInit`` (re-id after enrolment on
+``keys.target_init``, an operator request through the ``keys.tracker_init`` queryable, a
+``--init-box``, or the first ``GroundTruth`` box), and ``Reacquired`` from re-identification
+(accepted while PL >= 1, ignored while PL = 0 because the tracker is credible again), and re-id's
+``IdentityCheck`` of the tracked box at PL 0 (issue 19: a failed check gives PL 1 at once, a
+confirmed mismatch PL 2; checks of an older track are ignored). Output: one ``TargetTrack`` per
+processed frame on ``keys.tracks``. An init names the frame its box belongs to (``frame_seq``):
+the tracker starts on that frame if it is among the last few (:mod:`services.tracker.inits`).
+The settings: :mod:`services.tracker.adapter_settings`.
 
-An init names the frame its box belongs to (``frame_seq``): the tracker starts on that frame if it
-is among the last few (:mod:`services.tracker.inits`). The settings: :mod:`services.tracker.adapter_settings`.
-
-Dropped frames are counted from the gaps in the ``seq`` of the frames taken (admitted and
-processed): that covers the frames overwritten in the latest-only slot *and* those lost on the
-way (Zenoh drops under congestion; the service never sees them). A ``seq`` that goes back means
-the source restarted: no gap is counted then. A refused frame moves none of this (its ``seq`` may
-be forged): it only fills a place in the next gap (:mod:`services.tracker.accounting`). Frames
-that arrive before any target is known are counted as dropped too (nothing to track); frames the
-tracker cannot process are logged and counted as rejected, and the loop goes on. So every frame
-a source numbered is a TargetTrack, dropped, or rejected.
+Every frame a source numbered is a TargetTrack, dropped (a gap in the ``seq`` of the frames taken:
+overwritten in the latest-only slot or lost on the way; no target yet; a track made stale by an
+initialisation, below) or rejected (refused, below, or the tracker failed on it: logged, and the
+loop goes on). A refused frame moves no ``seq`` bookkeeping (:mod:`services.tracker.accounting`).
 
 Bad input is refused at the door and counted per kind in ``Health`` (``shared.plausibility``),
 and the tracker goes on with the next good input:
@@ -29,7 +24,11 @@ and the tracker goes on with the next good input:
   (``shared.freshness``), e.g. a backlog delivered after a freeze. While there is no target, and
   right after an initialisation (which may take longer than the limit while a lockstep source
   waits for it), the next frame is the clock's new reference. A track that took long to compute
-  is still published: its consumers judge its stamp;
+  is still published: its consumers judge its stamp. But live (not ``lockstep``), a track an
+  initialisation (0.3-2.5 s) made older than ``init_track_max_age_s`` is not sent if a newer frame
+  came meanwhile (dropped; Health's detail says so): motion took such a first track as fresh and
+  then refused newer ones as ahead (the setting's description). A source that sent nothing newer
+  waits for it (a replay in lockstep): it is answered;
 - an init whose box is not inside the image or smaller than ``boxes.min_size_px`` (the old
   target stays).
 """
@@ -44,7 +43,7 @@ from typing import Self
 
 from services.tracker.accounting import FrameAccount
 from services.tracker.adapter_settings import AdapterSettings
-from services.tracker.following import BoxXYWH, Following, FrameVerdict
+from services.tracker.following import Following, FrameVerdict
 from services.tracker.inits import InitSlot, NoTargetWatch
 from services.tracker.pl_log import PLChangeLog
 from shared.frame_gate import FrameGate
@@ -78,7 +77,7 @@ class TrackerService:
         self._seq = 0
         self._ack_seq = 0
         self._no_target = NoTargetWatch(clock, log)
-        self.frames = FrameAccount(log)
+        self.account = FrameAccount(log)
         self.ignored_reacquired = 0
         self.identity_failures = 0
         self.rejections = Rejections(rt.counters, log)
@@ -191,19 +190,19 @@ class TrackerService:
         self._await_truth_of(frame.seq)
         self.rt.counters.frames_in += 1
         if not self._admit(frame, received):
-            self.frames.refused(frame.seq)   # its seq may be forged: it moves no bookkeeping
+            self.account.refused(frame.seq)   # its seq may be forged: it moves no bookkeeping
             return None
         try:
             track = self.process(frame, received)
         except Exception:  # a bad frame must not stop the service; logged in full with its traceback
             self.rt.counters.rejected += 1
-            self.frames.refused(frame.seq)
+            self.account.refused(frame.seq)
             log.exception("frame %d could not be tracked", frame.seq)
             return None
         else:
-            self.frames.taken(frame.seq)
+            self.account.taken(frame.seq)
         finally:
-            self.rt.counters.dropped = self.frames.dropped + self._no_target.frames
+            self.rt.counters.dropped = self.account.dropped + self._no_target.frames
         if track is not None:
             self.rt.counters.frames_out += 1
         return track
@@ -235,18 +234,20 @@ class TrackerService:
         if due is not None and not self._plausible_init(due[0], size):
             due = None
         verdict: FrameVerdict | None = None
+        initialised = False
         if due is not None:
             init, image = due
             on_this_frame = image is frame.rgb
             try:
                 with self.rt.long_step(INIT_ALLOWANCE_S):  # the watchdog must not take it for a hang
-                    started = self.following.start(image, _xywh(init.box),
+                    started = self.following.start(image, (init.box.x, init.box.y, init.box.w, init.box.h),
                                                    frame.depth if on_this_frame else None,
                                                    frame.intrinsics.depth_scale)
             except Exception as error:  # noqa: BLE001 - a bad box must not stop the service; old target stays
                 self.rt.counters.rejected += 1
                 log.error("init from %s on box %s failed: %s", init.source, init.box, error)
             else:
+                initialised = True
                 self._frame_clock.restart()
                 self.rt.set_state("running", f"tracking (track {started.track_id}, from {init.source})")
                 if on_this_frame:
@@ -262,7 +263,20 @@ class TrackerService:
         if verdict.assessment.changed:
             self._pl_log.changed(frame.seq, verdict.assessment, self._clock())
             self.rt.set_state("running", f"tracking (track {verdict.track_id}), PL {verdict.assessment.pl}")
+        if initialised and self._stale_after_init(frame, received_s):
+            return None
         return self._publish(frame, verdict, received_s)
+
+    def _stale_after_init(self, frame: RGBDFrame, received_s: float) -> bool:
+        """Live, a track an initialisation made stale while a newer frame came is not sent (docstring)."""
+        late_s = self._clock() - received_s
+        if self.settings.lockstep or late_s <= self.settings.init_track_max_age_s or not self._frames.waiting:
+            return False
+        self.account.not_sent += 1
+        detail = f"the track of frame {frame.seq} not sent: {late_s:.2f} s old after the initialisation"
+        log.warning("%s; the newest frame is tracked next", detail)
+        self.rt.set_state("running", f"tracking (track {self.following.track_id}); {detail}")
+        return True
 
     def _plausible_init(self, init: TargetInit, size: tuple[int, int]) -> bool:
         problem = check_box(init.box, (size[1], size[0]), self.settings.boxes)
@@ -277,10 +291,6 @@ class TrackerService:
                                  latency_ms=max(0.0, (self._clock() - received_s) * 1000.0))
         self._tracks.put(track)
         return track
-
-
-def _xywh(box: Box) -> BoxXYWH:
-    return (box.x, box.y, box.w, box.h)
 
 
 def run(rt: ServiceRuntime, following: Following, settings: AdapterSettings) -> None:

@@ -49,10 +49,12 @@ def _cmd(seq: int) -> VelocityCommand:
 def test_latest_keeps_only_newest_and_counts_drops() -> None:
     bus = MemoryBus()
     with bus.latest(bus.keys.cmd_vel) as latest, bus.publisher(bus.keys.cmd_vel) as pub:
+        assert not latest.waiting
         for seq in range(5):
             pub.put(_cmd(seq))
+        assert latest.waiting
         assert latest.get(0).seq == 4
-        assert latest.get(0) is None
+        assert not latest.waiting and latest.get(0) is None
         assert (latest.received, latest.dropped) == (5, 4)
 
 

@@ -116,7 +116,7 @@ def test_tracker_process_over_zenoh() -> None:
                 with lock:
                     newest = max(t.frame_seq for t in tracks)
                     return (health is not None and health.frames_out == len(tracks)
-                            and health.frames_in + health.dropped == newest + 1)
+                            and health.frames_out + health.dropped == newest + 1)
 
             assert wait_for(settled, 30.0), f"service did not account for all frames: {healths[-1:]}"
             assert service.poll() is None, "the service stopped"
@@ -135,7 +135,9 @@ def test_tracker_process_over_zenoh() -> None:
     # every frame up to the newest is a track or counted as dropped (overwritten or lost on the way)
     newest = max(t.frame_seq for t in got)
     assert len(got) + health.dropped == newest + 1, (len(got), health)
-    assert health.rejected == len(MALFORMED) and health.frames_in == len(got)
+    # a frame read and not answered: the init frame's, when the initialisation made its track stale
+    not_sent = out.count("s old after the initialisation; the newest frame is tracked next")
+    assert health.rejected == len(MALFORMED) and health.frames_in == len(got) + not_sent, (not_sent, health)
     assert len(got) >= 5  # drops are legitimate on a loaded machine; they are counted above
     seqs = [t.frame_seq for t in got]
     assert seqs == sorted(seqs) and len(set(seqs)) == len(seqs)  # never a stale or repeated frame
