@@ -53,7 +53,7 @@ class Run:
         return [s for s in self.sent if s.refused is not None]
 
 
-def run(init_s: float, *, frames: int = 150, lockstep: bool = False, source_waits: bool = False,
+def run(init_s: float, *, frames: int = 200, lockstep: bool = False, source_waits: bool = False,
         reinit_at: int | None = None) -> Run:
     """Frames 0.. captured at 30 fps of host time and sent as they are captured, also while the
     tracker computes; ``source_waits``: each frame only after the track of the one before (a source
@@ -109,7 +109,7 @@ def test_live_after_a_slow_init_motion_gets_fresh_tracks_only(init_s: float) -> 
     r = run(init_s)
     assert r.sent[0].frame_seq == round(init_s * FPS)   # the newest frame, not the init frame 0
     assert max(s.age_s for s in r.sent) <= LIMIT_S, [s for s in r.sent if s.age_s > LIMIT_S][:3]
-    assert r.refused() == []       # before: 2.5 s -> 90 refused as ahead (1.5 s: frame 0 taken as fresh)
+    assert r.refused() == []       # before: 2.5 s -> 90 (frames 75-164, 3 s) refused as ahead
     assert len(r.sent) + r.dropped == r.newest + 1   # frame 0 counted dropped, with the frames overwritten
     assert f"the track of frame 0 not sent: {init_s + 0.0:.2f} s old" in r.detail
 
