@@ -107,6 +107,17 @@ class EcoSettings(BaseModel):
                     "(the reference resizes with area averaging; a direct bilinear warp of a large box skips "
                     "pixels). Off: no consistent change on the nine OTB targets (docs/tracker.md).")
     scale_lambda: float = Field(1e-2, gt=0, description="Regularisation of the scale filter denominator.")
+    scale_check_every: int = Field(
+        0, ge=0,
+        description="Every N-th tracked frame, also run the translation filter on search samples at the current "
+                    "scale times 1/scale_check_step and scale_check_step (the reference's use_scale_filter = false "
+                    "way, which judges size with the context around the target); the best score's scale and sample "
+                    "win, and the scale filter estimates only when the unscaled sample wins. 0: off (docs/tracker.md).")
+    scale_check_step: float = Field(1.02, gt=1, description="Scale factor between the samples of the scale check.")
+    scale_check_filter: bool = Field(
+        True,
+        description="Let the scale filter estimate on a check frame when the unscaled sample wins; False skips it "
+                    "there (cheaper: the check alone decides the scale on those frames).")
 
     # --- runtime ------------------------------------------------------------------------------
     num_threads: int | None = Field(

@@ -19,7 +19,7 @@ from .fourier import (
 )
 from .joint_training import joint_training
 from .layout import FrequencyLayout
-from .localisation import PeakFinder
+from .localisation import Peak, PeakFinder
 from .patches import sample_patch
 from .projection import pca_projection, project
 from .regularisation import RegularisationOperator, regularisation_filter
@@ -127,6 +127,7 @@ class EcoTracker:
         self.sample_energy = np.abs(sample) ** 2
         self.scale_filter.update(image, self.position, self.base_target_size, self.scale)
         self.frames_learned = 1
+        self.frames_tracked = 0
         self.frames_since_training = 0
         self.image_shape = image.shape[:2]
         self._pending = None
@@ -136,7 +137,10 @@ class EcoTracker:
     def track(self, image: np.ndarray, estimate_scale: bool = True) -> TrackResult:
         """Localise the target in ``image``; the model is not changed (see ``learn``).
 
-        ``estimate_scale=False`` keeps the current size: while the target is hidden the scale
+        Every ``scale_check_every``-th frame the search samples at the neighbouring scales are
+        scored too and the best of the three wins (position, scale and the sample to learn).
+
+        ``estimate_scale=False`` keeps the current size (and skips the scale check): while the target is hidden the scale
         filter sees only the occluder and would shrink the box (and with it the search region)
         until the person can no longer be found when they come back.
 
@@ -147,26 +151,28 @@ class EcoTracker:
             raise RuntimeError("track() before initialize()")
         image = self._prepare(image)
         self.scale_filter.new_frame()
-        blocks, centre, pixel_scale = self._features(image, self.position, self.scale)
-        t0 = time.process_time()
-        sample = self.layout.assemble([self._spectrum(project(b, p), i)
-                                       for i, (b, p) in enumerate(zip(blocks, self.projections))])
-        t1 = time.process_time()
-        spectrum = np.einsum("ijc,ijc->ij", sample, self.filters)
-        peak = self.finder.find(spectrum)
+        s = self.settings
+        self.frames_tracked += 1
+        peak, sample, centre, pixel_scale = self._detect(image, self.scale)
+        factor = 1.0
+        checked = estimate_scale and s.scale_check_every > 0 and self.frames_tracked % s.scale_check_every == 0
+        if checked:
+            for f in (1.0 / s.scale_check_step, s.scale_check_step):
+                candidate = self._detect(image, self.scale * f)
+                if candidate[0].value > peak.value:
+                    (peak, sample, centre, pixel_scale), factor = candidate, f
         cell_px = pixel_scale * self.support / self.layout.ny
         y = min(max(centre[0] + peak.displacement[0] * cell_px, 0.0), float(image.shape[0]))
         x = min(max(centre[1] + peak.displacement[1] * cell_px, 0.0), float(image.shape[1]))
         self.position = (y, x)
         t2 = time.process_time()
-        if estimate_scale:
+        if factor != 1.0:
+            self.scale = float(np.clip(self.scale * factor, self.min_scale, self.max_scale))
+        elif estimate_scale and not (checked and not s.scale_check_filter):
             change = self.scale_filter.estimate(image, self.position, self.base_target_size, self.scale)
             self.scale = float(np.clip(self.scale * change, self.min_scale, self.max_scale))
         self.target_size = (self.base_target_size[0] * self.scale, self.base_target_size[1] * self.scale)
-        t3 = time.process_time()
-        self._add_time("fft", t1 - t0)
-        self._add_time("localisation", t2 - t1)
-        self._add_time("scale", t3 - t2)
+        self._add_time("scale", time.process_time() - t2)
         self._pending = _Detection(sample, centre, pixel_scale, image)
         h, w = self.target_size
         return TrackResult(
@@ -236,6 +242,18 @@ class EcoTracker:
         blocks = self.extractor.extract(patch)
         self._add_time("features", time.process_time() - t0)
         return blocks, actual_centre, 0.5 * (pixel_scale[0] + pixel_scale[1])
+
+    def _detect(self, image: np.ndarray, scale: float) -> tuple[Peak, np.ndarray, tuple[float, float], float]:
+        """Score peak of the search sample at ``scale`` around the current position, with the sample."""
+        blocks, centre, pixel_scale = self._features(image, self.position, scale)
+        t0 = time.process_time()
+        sample = self.layout.assemble([self._spectrum(project(b, p), i)
+                                       for i, (b, p) in enumerate(zip(blocks, self.projections))])
+        t1 = time.process_time()
+        peak = self.finder.find(np.einsum("ijc,ijc->ij", sample, self.filters))
+        self._add_time("fft", t1 - t0)
+        self._add_time("localisation", time.process_time() - t1)
+        return peak, sample, centre, pixel_scale
 
     def _spectrum(self, block: np.ndarray, index: int) -> np.ndarray:
         """Interpolated Fourier series (half spectrum) of one spatial feature block."""
