@@ -9,8 +9,10 @@ variant here (the defaults first, then every ``--variant``) runs every target ``
 times, the first box shifted by (0, 0), (+1, -1), (-1, +1), (+1, +1), (-1, -1) pixels (x, y) in
 turn, as OTB's spatial robustness evaluation shifts it, and is scored against the unshifted
 ground truth. Printed: a markdown table of the per-target AUC averaged over the offsets and
-the mean, then each offset's nine-target mean (its spread is the noise a comparison must beat).
-ECO-HC only, one thread, learning every frame (the bench's ``run_eco``).
+the mean, then each offset's nine-target mean (its spread is the noise a comparison must beat)
+and the CPU seconds of all the variant's runs (init + track + learn; comparable only between
+rows of one sweep, run at the same load). ECO-HC only, one thread, learning every frame (the
+bench's ``run_eco``).
 """
 
 from __future__ import annotations
@@ -54,21 +56,24 @@ def shifted(target: Target, offset: tuple[float, float]) -> Target:
     return replace(target, truth=truth)
 
 
-def auc_table(variant: Variant, targets: list[Target], offsets: int) -> np.ndarray:
-    """(offsets, targets) success AUC of ``variant``, scored against the unshifted ground truth."""
+def auc_table(variant: Variant, targets: list[Target], offsets: int) -> tuple[np.ndarray, float]:
+    """(offsets, targets) success AUC of ``variant`` against the unshifted ground truth, and its CPU seconds."""
     aucs = np.zeros((offsets, len(targets)))
+    cpu = 0.0
     for i, offset in enumerate(OFFSETS[:offsets]):
         for j, target in enumerate(targets):
-            boxes = run_eco(shifted(target, offset), variant.settings).boxes
-            aucs[i, j] = float(np.mean(success_curve(iou(boxes, target.truth))))
-    return aucs
+            result = run_eco(shifted(target, offset), variant.settings)
+            aucs[i, j] = float(np.mean(success_curve(iou(result.boxes, target.truth))))
+            cpu += result.init_cpu_seconds + float(result.frame_cpu_seconds.sum())
+    return aucs, cpu
 
 
-def row(name: str, aucs: np.ndarray) -> str:
-    """One markdown row: the per-target means over the offsets, their mean, each offset's mean."""
+def row(name: str, aucs: np.ndarray, cpu_seconds: float) -> str:
+    """One markdown row: the per-target means over the offsets, their mean, each offset's mean, CPU s."""
     per_target = aucs.mean(axis=0)
     spread = " / ".join(f"{m:.3f}" for m in aucs.mean(axis=1))
-    return f"| {name} | " + " | ".join(f"{a:.3f}" for a in per_target) + f" | {per_target.mean():.3f} | {spread} |"
+    return (f"| {name} | " + " | ".join(f"{a:.3f}" for a in per_target)
+            + f" | {per_target.mean():.3f} | {spread} | {cpu_seconds:.1f} |")
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -94,10 +99,10 @@ def main(argv: list[str] | None = None) -> int:
     targets = [load_target(s) for s in sequences]
     offsets = ", ".join(f"({x:+.0f}, {y:+.0f})" for x, y in OFFSETS[:args.offsets])
     print(f"Success AUC, mean over first-box offsets (x, y) {offsets}:\n")
-    print("| variant | " + " | ".join(t.name for t in targets) + " | mean | mean per offset |")
-    print("|---|" + "---:|" * (len(targets) + 1) + "---|", flush=True)
+    print("| variant | " + " | ".join(t.name for t in targets) + " | mean | mean per offset | CPU s |")
+    print("|---|" + "---:|" * (len(targets) + 1) + "---|---:|", flush=True)
     for variant in variants:
-        print(row(variant.name, auc_table(variant, targets, args.offsets)), flush=True)
+        print(row(variant.name, *auc_table(variant, targets, args.offsets)), flush=True)
     return 0
 
 

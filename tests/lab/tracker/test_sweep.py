@@ -55,5 +55,6 @@ def test_cli_prints_one_row_per_variant(tmp_path: Path, capsys) -> None:
     for cells in rows.values():
         assert 0.5 < float(cells[1]) <= 1.0  # the square is followed from both first boxes
         assert len(cells[3].split(" / ")) == 2  # one mean per offset
+        assert float(cells[4].rstrip(" |")) > 0.0  # the CPU seconds of the variant's runs
     with pytest.raises(SystemExit):
         sweep.main(["--otb", str(tmp_path / "otb"), "--offsets", "9"])
