@@ -112,12 +112,17 @@ class EcoSettings(BaseModel):
         description="Every N-th tracked frame, also run the translation filter on search samples at the current "
                     "scale times 1/scale_check_step and scale_check_step (the reference's use_scale_filter = false "
                     "way, which judges size with the context around the target); the best score's scale and sample "
-                    "win, and the scale filter estimates only when the unscaled sample wins. 0: off (docs/tracker.md).")
+                    "win, and the scale filter estimates only when the unscaled sample wins. 0 (off) by default: on "
+                    "the nine OTB targets from three first boxes shifted by 1 px (python -m lab.tracker.sweep) every "
+                    "3rd frame gives a mean success AUC of 0.645 against 0.646 off (Girl +0.15, Surfer +0.03, "
+                    "Football1 +0.02, Soccer -0.20), at about +20 % CPU; session 9's single run (0.674) was the "
+                    "luckiest of the three boxes (docs/tracker.md).")
     scale_check_step: float = Field(1.02, gt=1, description="Scale factor between the samples of the scale check.")
     scale_check_filter: bool = Field(
         True,
         description="Let the scale filter estimate on a check frame when the unscaled sample wins; False skips it "
-                    "there (cheaper: the check alone decides the scale on those frames).")
+                    "there (cheaper: the check alone decides the scale on those frames). True: with False, every "
+                    "3rd frame, the shifted-box mean is 0.638 and Football1 falls to 0.38 (docs/tracker.md).")
 
     # --- runtime ------------------------------------------------------------------------------
     num_threads: int | None = Field(

@@ -140,9 +140,9 @@ class EcoTracker:
         Every ``scale_check_every``-th frame the search samples at the neighbouring scales are
         scored too and the best of the three wins (position, scale and the sample to learn).
 
-        ``estimate_scale=False`` keeps the current size (and skips the scale check): while the target is hidden the scale
-        filter sees only the occluder and would shrink the box (and with it the search region)
-        until the person can no longer be found when they come back.
+        ``estimate_scale=False`` keeps the current size and skips the scale check: while the
+        target is hidden the scale filter sees only the occluder and would shrink the box (and
+        with it the search region) until the person can no longer be found when they come back.
 
         Keeps a reference to ``image`` (not a copy) until the next ``track``/``learn`` for the
         scale-filter update, so the caller must not overwrite the buffer in between.
