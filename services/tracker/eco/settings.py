@@ -115,14 +115,15 @@ class EcoSettings(BaseModel):
                     "win, and the scale filter estimates only when the unscaled sample wins. 0 (off) by default: on "
                     "the nine OTB targets from three first boxes shifted by 1 px (python -m lab.tracker.sweep) every "
                     "3rd frame gives a mean success AUC of 0.645 against 0.646 off (Girl +0.15, Surfer +0.03, "
-                    "Football1 +0.02, Soccer -0.20), at about +20 % CPU; session 9's single run (0.674) was the "
-                    "luckiest of the three boxes (docs/tracker.md).")
+                    "Football1 +0.02, Soccer -0.20), at +27 % CPU; session 9's single run (0.674) was the luckiest "
+                    "of the three boxes (docs/tracker.md).")
     scale_check_step: float = Field(1.02, gt=1, description="Scale factor between the samples of the scale check.")
     scale_check_filter: bool = Field(
         True,
         description="Let the scale filter estimate on a check frame when the unscaled sample wins; False skips it "
-                    "there (cheaper: the check alone decides the scale on those frames). True: with False, every "
-                    "3rd frame, the shifted-box mean is 0.638 and Football1 falls to 0.38 (docs/tracker.md).")
+                    "there (the check alone decides the scale on those frames). True: with False, every 3rd frame, "
+                    "the shifted-box mean is 0.638 (0.684 from the unshifted box alone), Football1 falls to 0.38, "
+                    "and it saves only 2 % of CPU (docs/tracker.md).")
 
     # --- runtime ------------------------------------------------------------------------------
     num_threads: int | None = Field(
