@@ -191,9 +191,9 @@ class ZenohBus(Subscriptions):
                   reliable: bool | None = None) -> TypedPublisher[M]:
         return Publisher(self, topic, compress, reliable)
 
-    def _raw_subscriber(self, key_expr: str, offer: Callable[[str, bytes], None]) -> Closer:
+    def _raw_subscriber(self, key_expr: str, offer: Callable[[str, Any], None], lazy: bool = False) -> Closer:
         def on_sample(sample: zenoh.Sample) -> None:
-            offer(str(sample.key_expr), sample.payload.to_bytes())
+            offer(str(sample.key_expr), sample.payload if lazy else sample.payload.to_bytes())
 
         subscriber = self._session.declare_subscriber(key_expr, guarded(on_sample, key_expr))
         return Closer(subscriber.undeclare)

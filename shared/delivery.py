@@ -103,17 +103,31 @@ class _Subscription:
         self.close()
 
 
+class Payload(Protocol):
+    """A payload still in the transport's buffer (Zenoh's ``ZBytes``): copied out only when read."""
+
+    def __len__(self) -> int: ...
+
+    def to_bytes(self) -> bytes: ...
+
+
 class Latest(_Subscription, Generic[M]):
     """Keeps only the newest unread payload; older unread ones are dropped and counted.
 
-    Payloads are decoded when read, so a frame that is overwritten is never decoded.
+    Payloads are decoded when read, so a frame that is overwritten is never decoded. A lazy
+    subscription (``Subscriptions.latest(topic, lazy=True)``) keeps it in the transport's buffer
+    until then, so an overwritten frame is not even copied, nor one the reader ``skip``s unread.
     """
 
     def __init__(self, decoder: Decoder[M]) -> None:
         super().__init__(decoder)
-        self._slot: tuple[str, bytes] | None = None
+        self._slot: tuple[str, bytes | Payload] | None = None
+        self.skipped = 0
+        """Payloads the reader dropped unread (``skip`` of :meth:`get`)."""
+        self.last_size = 0
+        """Size in bytes of the last payload read (decoded, whether valid or not)."""
 
-    def offer(self, key: str, payload: bytes) -> None:
+    def offer(self, key: str, payload: bytes | Payload) -> None:
         with self._cond:
             self.received += 1
             if self._slot is not None:
@@ -121,13 +135,23 @@ class Latest(_Subscription, Generic[M]):
             self._slot = (key, payload)
             self._cond.notify()
 
-    def get(self, timeout: float | None = None) -> M | None:
-        """The newest message not yet read, waiting up to ``timeout`` s; None if none arrived."""
+    def get(self, timeout: float | None = None, skip: Callable[[int], bool] | None = None) -> M | None:
+        """The newest message not yet read, waiting up to ``timeout`` s; None if none arrived.
+
+        ``skip(size)``, asked with the payload's size in bytes, True: the payload is dropped
+        unread (counted in ``skipped``) and None returned."""
         with self._cond:
             if self._slot is None:
                 self._cond.wait(timeout)
             item, self._slot = self._slot, None
-        return None if item is None else self._decoder(*item)
+            if item is not None and skip is not None and skip(len(item[1])):
+                self.skipped += 1
+                return None
+        if item is None:
+            return None
+        key, payload = item
+        self.last_size = len(payload)
+        return self._decoder(key, payload if isinstance(payload, bytes) else payload.to_bytes())
 
 
 class Queue(_Subscription, Generic[M]):
@@ -208,7 +232,9 @@ class Subscriptions:
     """Payloads that reached any subscription of this bus (counted on the transport's thread):
     the ``inputs`` of ``Health``, which still advance while the service's own loop is stuck."""
 
-    def _raw_subscriber(self, key_expr: str, offer: Callable[[str, bytes], None]) -> Closer:
+    def _raw_subscriber(self, key_expr: str, offer: Callable[[str, bytes], None], lazy: bool = False) -> Closer:
+        """Hand every payload on ``key_expr`` to ``offer``: as ``bytes``, or with ``lazy`` as a
+        :class:`Payload` not yet copied out of the transport (where the transport has one)."""
         raise NotImplementedError
 
     def _counted(self, offer: Callable[[str, bytes], None]) -> Callable[[str, bytes], None]:
@@ -226,10 +252,11 @@ class Subscriptions:
     def _decoder(self, topic: Topic[M]) -> Decoder[M]:
         return Decoder(topic.schema, self.rejects, self.max_message_bytes)
 
-    def latest(self, topic: Topic[M]) -> Latest[M]:
-        """Latest-only subscription (for frames): never hands out a stale message."""
+    def latest(self, topic: Topic[M], lazy: bool = False) -> Latest[M]:
+        """Latest-only subscription (for frames): never hands out a stale message. ``lazy``: a
+        payload is copied out of the transport only when read (for a reader that skips most)."""
         latest = Latest(self._decoder(topic))
-        latest.on_close = self._raw_subscriber(topic.key, self._counted(latest.offer)).close
+        latest.on_close = self._raw_subscriber(topic.key, self._counted(latest.offer), lazy).close
         return latest
 
     def queue(self, topic: Topic[M], maxsize: int = 256) -> Queue[M]:

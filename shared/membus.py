@@ -77,7 +77,8 @@ class MemoryBus(Subscriptions):
         self._lock = threading.RLock()
         self._matched = threading.Condition(self._lock)
 
-    def _raw_subscriber(self, key_expr: str, offer: Callable[[str, bytes], None]) -> Closer:
+    def _raw_subscriber(self, key_expr: str, offer: Callable[[str, bytes], None], lazy: bool = False) -> Closer:
+        """Payloads are ``bytes`` already: ``lazy`` changes nothing."""
         entry = (key_expr, guarded(offer, key_expr))
         with self._lock:
             self._subscribers.append(entry)

@@ -158,9 +158,9 @@ class DeclaredBus:
             self._fail("publishes on", key)
         self._bus.put_raw(key, payload, **kwargs)
 
-    def latest(self, topic: Topic[Any]) -> Any:
+    def latest(self, topic: Topic[Any], **kwargs: Any) -> Any:
         self._sub(topic, "latest")
-        return self._bus.latest(topic)
+        return self._bus.latest(topic, **kwargs)
 
     def queue(self, topic: Topic[Any], *args: Any, **kwargs: Any) -> Any:
         self._sub(topic, "queue")

@@ -106,3 +106,31 @@ def test_frames_go_to_shared_memory_in_parts() -> None:
                                                   frame.intrinsics.model_copy(update={"width": 8, "height": 8})}))
     assert pool.wrap_encoded(small) == small.join() and ShmPayloads(False).wrap_encoded(encode_parts(frame)) == \
         encode(frame)
+
+
+@pytest.mark.integration
+def test_a_lazy_latest_subscription_reads_a_frame_whole_and_skips_one_unread(free_port: int) -> None:
+    """``latest(topic, lazy=True)`` keeps the payload in Zenoh's buffer (shared memory here) until it
+    is read; ``skip`` is asked with the payload's size and drops it unread."""
+    endpoint = f"tcp/127.0.0.1:{free_port}"
+    intrinsics = CameraIntrinsics(fx=500.0, fy=500.0, cx=320.0, cy=240.0, width=640, height=480)
+    rng = np.random.default_rng(4)
+    frame = RGBDFrame(stamp_ns=1, seq=1, intrinsics=intrinsics, rgb=rng.integers(0, 256, (480, 640, 3), np.uint8),
+                      depth=rng.integers(0, 9000, (480, 640), dtype=np.uint16))
+    sizes: list[int] = []
+
+    def skip_all(size: int) -> bool:
+        sizes.append(size)
+        return True
+
+    with ZenohBus(BusSettings(listen=(endpoint,))) as sender, ZenohBus(BusSettings(connect=(endpoint,))) as receiver, \
+            receiver.latest(receiver.keys.frames, lazy=True) as latest, \
+            sender.publisher(sender.keys.frames, reliable=True) as publisher:
+        assert publisher.wait_for_subscribers(5.0)
+        publisher.put(frame)
+        assert latest.get(5.0, skip=skip_all) is None
+        publisher.put(frame.model_copy(update={"seq": 2}))
+        got = latest.get(5.0, skip=lambda size: False)
+    assert sizes == [len(encode(frame))] and latest.skipped == 1
+    assert got is not None and got.seq == 2 and latest.last_size == sizes[0]
+    assert np.array_equal(got.rgb, frame.rgb) and np.array_equal(got.depth, frame.depth)
