@@ -145,8 +145,14 @@ class BodyReid:
                 and len(self.gallery) > 0 and now_s >= self._next_refresh_s)
 
     def refresh(self, frame: RGBDFrame, depth_m: np.ndarray | None, track: TargetTrack, now_s: float) -> bool:
-        """Add the tracked person's look (PL = 0, learning); True if the gallery changed."""
-        self._next_refresh_s = now_s + 1.0 / self.settings.refresh_hz
+        """Add the tracked person's look (PL = 0, learning); True if the gallery changed.
+
+        The next refresh is due a period after this one fell due (not after now): re-id reads
+        frames only once a refresh is due, so it comes when a track about one of them arrives,
+        a few frames late, and that lag must not slow the rate."""
+        period = 1.0 / self.settings.refresh_hz
+        late = now_s - self._next_refresh_s > period
+        self._next_refresh_s = (now_s if late else self._next_refresh_s) + period
         if frame.seq != track.frame_seq:
             return False     # the track is about another frame: its box may not be where she is now
         box = (track.box.x, track.box.y, track.box.w, track.box.h)

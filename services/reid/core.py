@@ -19,10 +19,10 @@ Modes, decided on every frame:
   the run ends if the face lies inside the tracked box, otherwise the core emits a correction
   (published as ``TargetInit``, which the tracker accepts even at PL = 0, unlike
   ``Reacquired``): the PSR can recover on background or another person.
-* idle — anything else (PL < 2): the body's look is refreshed (``services.reid.bodyreid``) at
+* idle — anything else (PL < 2): ``services.reid.idle``. The body's look is refreshed at
   ``body.refresh_hz`` while the tracker is sure (PL = 0, learning), and at PL 0 the identity
-  check (``services.reid.identity``) detects faces at a low rate, in the box's head band and
-  beside it only, and judges the one on the box.
+  check detects faces at a low rate, in the box's head band and beside it only, and judges the
+  one on the box. In between, :meth:`ReidCore.needs_frame` is False: the service skips frames.
 
 The body re-identifier works beside the face (``services.reid.bodyreid``): it is enrolled on the
 frames of the face enrolment and searched at PL = 2 on the same detections. A face match wins;
@@ -37,7 +37,6 @@ import threading
 import time
 import uuid
 from dataclasses import replace
-from functools import partial
 
 import numpy as np
 
@@ -47,9 +46,9 @@ from services.reid.bodymatch import BodyGallery
 from services.reid.bodyreid import BodyReid
 from services.reid.bodyseg import BoxTuple, UpperBody, depth_in_metres, segment_upper_body
 from services.reid.enrol import Enrolment, EnrolStatus
-from services.reid.faces import Face, detect_in
+from services.reid.faces import Face
 from services.reid.gallery import Gallery
-from services.reid.identity import IdentityChecker, LazyFace, nose_offset
+from services.reid.idle import IdleWork
 from services.reid.settings import ReidSettings
 from services.reid.steps import Mode, Sighting, StepResult
 from shared.schemas import RGBDFrame, TargetTrack
@@ -80,8 +79,7 @@ class ReidCore:
         self._startup_until_s: float | None = None  # set on the first frame
         self._last_sample_frame: tuple[RGBDFrame, np.ndarray | None] | None = None
         self.body = BodyReid(settings.body, settings.mount, _body_gallery(settings, gallery), body_embedder)
-        self.identity = IdentityChecker(settings.identity, settings.match_threshold)
-        self._body_saved_s = -np.inf
+        self.idle = IdleWork(settings, models)
         if gallery is None and settings.enrol_on_start:
             self._pending_enrol = (None,)
 
@@ -153,6 +151,13 @@ class ReidCore:
         self._next_detection_s = (now_s if late else self._next_detection_s) + period
         return True
 
+    def needs_frame(self, now_s: float) -> bool:
+        """Whether the next frame would be used; False only while idle with nothing due (a frame
+        skipped then is not missed: the check and the refresh take the next one)."""
+        if self.gallery is None or self._startup_until_s is None or self.mode(now_s) is not Mode.IDLE:
+            return True
+        return self.idle.needs_frame(self.body, self._last_track, self._last_track_s, now_s)
+
     # ---- frames -----------------------------------------------------------------------------
     def on_frame(self, frame: RGBDFrame, now_s: float | None = None) -> StepResult:
         now_s = time.monotonic() if now_s is None else now_s
@@ -170,7 +175,7 @@ class ReidCore:
         mode = self.mode(now_s)
         if mode is Mode.IDLE:
             self._streak = 0
-            return self._check_identity(frame, now_s, self._refresh_body(frame, now_s))
+            return self._idle_step(frame, now_s)
         rate = self.settings.enrol_rate_hz if mode is Mode.ENROLLING else self.settings.search_rate_hz
         if not self._due(now_s, rate):
             return StepResult(mode)
@@ -276,21 +281,6 @@ class ReidCore:
         assert self.gallery is not None
         return self.gallery.similarity(self.models.embed(rgb, face))
 
-    def _check_identity(self, frame: RGBDFrame, now_s: float, result: StepResult) -> StepResult:
-        """Idle at PL 0: now and then, is the face on the tracked box hers?"""
-        track = self._last_track
-        if (self.gallery is None or track is None or track.pl != 0
-                or now_s - self._last_track_s > self.settings.track_stale_s or not self.identity.due(now_s)):
-            return result
-        box = (track.box.x, track.box.y, track.box.w, track.box.h)
-        region = self.identity.region(box, *self._size(frame))
-        faces = [] if region is None else detect_in(self.models, frame.rgb, region)
-        seen = [LazyFace(face.box, nose_offset(face.landmarks), partial(self._similarity, frame.rgb, face))
-                for face in faces if face.box[2] >= self.settings.identity.min_face_px]
-        result.identity = self.identity.judge(track.track_id, box, seen)
-        result.identity_frame_seq, result.identity_stamp_ns = frame.seq, frame.stamp_ns
-        return result
-
     # ---- the body ---------------------------------------------------------------------------
     def _with_body(self) -> Gallery:
         """The gallery with the body's current looks (what is stored and published)."""
@@ -300,25 +290,17 @@ class ReidCore:
                                body_risk=risk, body_embeddings=self.body.gallery.embeddings() if len(looks) else None)
         return self.gallery
 
-    def _refresh_body(self, frame: RGBDFrame, now_s: float) -> StepResult:
-        """Idle: measure the tracked person's look now and then while the tracker is sure."""
-        if self.gallery is None or not self.settings.body.enabled:
+    def _idle_step(self, frame: RGBDFrame, now_s: float) -> StepResult:
+        """Idle: the body refresh and the identity check, when due (``services.reid.idle``)."""
+        if self.gallery is None:
             return StepResult(Mode.IDLE)
-        self.body.remember(frame)
-        if not self.body.refresh_due(self._last_track, now_s):
-            return StepResult(Mode.IDLE)
-        assert self._last_track is not None
-        # the track describes a frame the tracker had: usually one or two before the newest
-        tracked = self.body.frame_of(self._last_track.frame_seq)
-        if tracked is None:
-            return StepResult(Mode.IDLE)
-        frame = tracked
-        depth_m = depth_in_metres(frame.depth, frame.intrinsics.depth_scale)
-        changed = self.body.refresh(frame, depth_m, self._last_track, now_s)
-        if changed and now_s - self._body_saved_s >= self.settings.body_save_s:
-            self._body_saved_s = now_s
-            return StepResult(Mode.IDLE, gallery=self._with_body())
-        return StepResult(Mode.IDLE)
+        track, track_s = self._last_track, self._last_track_s
+        gallery = self.idle.refresh_body(frame, self.body, track, now_s, self._with_body)
+        result = StepResult(Mode.IDLE, gallery=gallery)
+        result.identity = self.idle.check_identity(frame, self.gallery, track, track_s, now_s)
+        if result.identity is not None:
+            result.identity_frame_seq, result.identity_stamp_ns = frame.seq, frame.stamp_ns
+        return result
 
     def _body_search(self, frame: RGBDFrame, depth_m: np.ndarray | None, scored: list[tuple[Face, float]],
                      faces: list[Face], now_s: float) -> StepResult:

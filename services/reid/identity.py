@@ -144,6 +144,10 @@ class IdentityChecker:
         self._failed_run = 0
         self._track_id = -1
 
+    def is_due(self, now_s: float) -> bool:
+        """Whether a check is due now (a question only: :meth:`due` schedules the next)."""
+        return self.settings.enabled and now_s >= self._next_s
+
     def due(self, now_s: float) -> bool:
         """True when a check is due now (then it is counted as done: the next one is scheduled)."""
         if not self.settings.enabled or now_s < self._next_s:

@@ -7,6 +7,12 @@ person, or when the tracker recovered from PL = 2 onto something that is not the
 ``Reacquired`` while PL = 2, and ``FaceGallery`` after enrolment and every
 ``gallery_publish_s``. The gallery is stored atomically at ``gallery_path`` whenever it changes.
 
+Frames nobody needs: idle (PL < 2) with no identity check or body refresh due
+(``ReidCore.needs_frame``), a frame of the same payload size as the last accepted one is dropped
+unread, not even copied out of Zenoh (``skip_idle_frames``; counted in ``frames_in``, not
+``frames_out``). Any other payload is read and gated, so a burst of tiny or garbage frames is
+still refused and counted. Lockstep reads every frame: each is answered with ``FrameDone``.
+
 Plausibility (``shared.plausibility``, counted per kind in ``Health``): frames pass the frame gate
 (``shared.frame_gate``), tracks must be plausible for the image, and every box re-id sends
 (``TargetInit``, ``Reacquired``) or is asked to enrol in must lie inside the image and be at
@@ -78,6 +84,7 @@ class ReidService:
         self._gate = FrameGate(frames or FrameLimits())
         self._track_clock = CaptureClock(FreshnessSettings(max_age_s=settings.track_stale_s))
         self._image_size: tuple[int, int] | None = None
+        self._accepted_size = -1   # payload bytes of the last frame through the gate
         self._seq = 0
         self._last_gallery_publish_s = -float("inf")
         self._tracker_gone = False
@@ -90,7 +97,7 @@ class ReidService:
     def __enter__(self) -> ReidService:
         bus, keys = self.rt.bus, self.rt.keys
         enter = self._stack.enter_context
-        self._frames = enter(bus.latest(keys.frames))
+        self._frames = enter(bus.latest(keys.frames, lazy=True))
         self._tracks = enter(bus.queue(keys.tracks))
         self._inits = enter(bus.publisher(keys.target_init))
         self._reacquired = enter(bus.publisher(keys.reacquired))
@@ -152,7 +159,9 @@ class ReidService:
         if tracks:
             self.core.on_track(tracks[-1], now)
         self._housekeeping()
-        frame = self._frames.get(timeout=timeout)
+        skipped = self._frames.skipped
+        frame = self._frames.get(timeout=timeout, skip=self._skippable)
+        self.rt.counters.frames_in += self._frames.skipped - skipped
         if frame is None:
             return None
         result = self._process(frame, self._clock())
@@ -183,6 +192,12 @@ class ReidService:
                                  service="reid", sent_target=sent))
         return result
 
+    def _skippable(self, size: int) -> bool:
+        """A frame the core has no use for now, of the size of the last accepted one (a frame of
+        another size, garbage or geometry, is read and goes through the gate, to be counted)."""
+        return (self.settings.skip_idle_frames and size == self._accepted_size
+                and not self.core.needs_frame(self._clock()))
+
     def _on_tracker_events(self, now: float, busy: bool = True) -> None:
         if self._tracker_restarted.is_set():
             self._tracker_restarted.clear()
@@ -207,6 +222,7 @@ class ReidService:
             self.rejections.reject(problem, what=f"frame {frame.seq}")
             return None
         self._image_size = (frame.intrinsics.width, frame.intrinsics.height)
+        self._accepted_size = self._frames.last_size
         try:
             result = self.core.on_frame(frame, now)
         except (cv2.error, ValueError) as error:

@@ -155,6 +155,11 @@ class ReidSettings(BaseModel):
         "FrameDone, so which frame re-id enrols on or finds her on does not depend on the machine's "
         "speed (docs/sim.md, Lockstep)",
     )
+    skip_idle_frames: bool = Field(
+        True, description="idle (PL < 2) with no identity check or body refresh due, drop frames unread "
+        "(not even copied out of Zenoh), unless their size differs from the last accepted frame's: those are "
+        "read and gated as before. Issue 18: receiving and decoding every 1.5 MB frame at 30 fps cost about "
+        "2 % of a core; lockstep reads every frame (each is answered)")
     segmentation: SegmentationSettings = SegmentationSettings()
     body: BodyReidSettings = BodyReidSettings()
     identity: IdentitySettings = Field(default_factory=IdentitySettings, description="the identity check of the "

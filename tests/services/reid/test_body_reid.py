@@ -214,9 +214,11 @@ def test_her_look_is_refreshed_only_while_the_tracker_is_sure(tmp_path: Path, st
         for _ in range(8):
             r.step([BACK_TURNED], pl=1, box=box)        # not sure: nothing learned
         assert len(r.core.body.gallery) == before
-        for _ in range(14):   # PL 0 and learning: one look a second, of the frame the track is about
+        # PL 0 and learning: one look a second, of the frame the track is about; re-id reads frames
+        # only once a look is due, so each comes when the track of such a frame does (lag frames later)
+        for _ in range(15):
             r.step([BACK_TURNED, (looks("group_stop", "bystander_b"), 2.6, -1.1, 180.0)], pl=0, box=box, lag=2)
-        assert len(r.core.body.gallery) == before + 3   # at 0, 1 and 2 s
+        assert len(r.core.body.gallery) == before + 3   # due at 0, 1 and 2 s
         assert 0.05 < r.core.body.gallery.risk < 0.6     # the bystander beside her, in other clothes
         stored_now = load_gallery(tmp_path / "gallery.npz", "fake")
         assert stored_now.body_looks is not None and len(stored_now.body_looks) == before + 1

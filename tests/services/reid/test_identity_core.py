@@ -50,7 +50,7 @@ class CropFaces:
 def check(faces: CropFaces, identity: IdentitySettings) -> tuple[str | None, float]:
     settings = ReidSettings(identity=identity, enrol_on_start=False)
     core = ReidCore(settings, faces, Gallery("her", UNIT[:2], "fake"))
-    region = core.identity.region((BOX.x, BOX.y, BOX.w, BOX.h), 640, 480)
+    region = core.idle.identity.region((BOX.x, BOX.y, BOX.w, BOX.h), 640, 480)
     assert region is not None
     faces.origin = (0, 0) if identity.whole_frame else (
         region[0] // REGION_GRID * REGION_GRID, region[1] // REGION_GRID * REGION_GRID)
