@@ -24,6 +24,8 @@ Modes, decided on every frame:
   check detects faces at a low rate, in the box's head band and beside it only, and judges the
   one on the box. In between, :meth:`ReidCore.needs_frame` is False: the service skips frames.
 
+The searching and verifying steps are in ``services.reid.search`` (mixed into the core).
+
 The body re-identifier works beside the face (``services.reid.bodyreid``): it is enrolled on the
 frames of the face enrolment and searched at PL = 2 on the same detections. A face match wins;
 when no face in view matches, a body match accepted by its margin rule reacquires as a face
@@ -36,27 +38,26 @@ import logging
 import threading
 import time
 import uuid
-from dataclasses import replace
 
 import numpy as np
 
 from services.reid.backends import FacePipeline
 from services.reid.bodyembed import BodyEmbedder
-from services.reid.bodymatch import BodyGallery
 from services.reid.bodyreid import BodyReid
-from services.reid.bodyseg import BoxTuple, UpperBody, depth_in_metres, segment_upper_body
+from services.reid.bodyseg import BoxTuple, depth_in_metres
 from services.reid.enrol import Enrolment, EnrolStatus
 from services.reid.faces import Face
 from services.reid.gallery import Gallery
 from services.reid.idle import IdleWork
+from services.reid.search import SearchSteps
 from services.reid.settings import ReidSettings
-from services.reid.steps import Mode, Sighting, StepResult
+from services.reid.steps import Mode, StepResult
 from shared.schemas import RGBDFrame, TargetTrack
 
 LOG = logging.getLogger(__name__)
 
 
-class ReidCore:
+class ReidCore(SearchSteps):
     """Feed :meth:`on_track` with every ``TargetTrack`` and :meth:`on_frame` with frames."""
 
     def __init__(self, settings: ReidSettings, models: FacePipeline,
@@ -78,7 +79,8 @@ class ReidCore:
         self._tracker_has_target = False
         self._startup_until_s: float | None = None  # set on the first frame
         self._last_sample_frame: tuple[RGBDFrame, np.ndarray | None] | None = None
-        self.body = BodyReid(settings.body, settings.mount, _body_gallery(settings, gallery), body_embedder)
+        stored_body = None if gallery is None else gallery.body_gallery(settings.body.match, settings.body.look)
+        self.body = BodyReid(settings.body, settings.mount, stored_body, body_embedder)
         self.idle = IdleWork(settings, models)
         if gallery is None and settings.enrol_on_start:
             self._pending_enrol = (None,)
@@ -227,67 +229,11 @@ class ReidCore:
                  f" (ended early: {enrolment.reason})" if enrolment.reason else "")
         return StepResult(Mode.ENROLLING, gallery=gallery, initial_target=sighting, faces=faces)
 
-    def _search_step(self, frame: RGBDFrame, faces: list[Face], depth_m: np.ndarray | None,
-                     now_s: float) -> StepResult:
-        assert self.gallery is not None
-        usable = [f for f in faces if f.box[2] >= self.settings.min_face_px]
-        scored = [(face, self._similarity(frame.rgb, face)) for face in usable]
-        best_face, best_score = max(scored, key=lambda fs: fs[1], default=(None, -1.0))
-        LOG.debug("frame %d: %d faces, best similarity %.3f (streak %d)", frame.seq, len(usable),
-                  best_score, self._streak)
-        mode = Mode.VERIFYING if now_s < self._verify_until else Mode.SEARCHING
-        if best_face is None or best_score < self.settings.match_threshold:
-            if best_face is not None:
-                self._streak = 0  # someone else, or not clearly the person: start again
-            # no face in view matches: the body may tell (a face on a candidate can veto it)
-            if mode is Mode.SEARCHING and self.settings.body.enabled and len(self.body.gallery):
-                return self._body_search(frame, depth_m, scored, faces, now_s)
-            return StepResult(mode, faces=faces)
-        self.body.matcher.reset()   # the face is in view and matches: it decides
-        if now_s - self._last_match_s > self.settings.match_gap_s:
-            self._streak = 0  # matches too far apart do not count as consecutive
-        self._last_match_s = now_s
-        self._streak += 1
-        if self._streak < self.settings.consecutive_matches:
-            return StepResult(mode, faces=faces)
-        self._streak = 0
-        if mode is Mode.VERIFYING:
-            return self._verify(frame, best_face, depth_m, best_score, now_s)
-        sighting = self._sighting(frame, best_face, depth_m, best_score)
-        self._awaiting_tracker_until = now_s + self.settings.reacquire_hold_s
-        if not self._tracker_has_target:
-            self._tracker_has_target = True
-            LOG.info("found the enrolled person (similarity %.2f): initial target", best_score)
-            return StepResult(Mode.SEARCHING, initial_target=sighting, faces=faces)
-        LOG.info("reacquired the enrolled person (similarity %.2f)", best_score)
-        return StepResult(Mode.SEARCHING, reacquired=sighting, faces=faces)
-
-    def _verify(self, frame: RGBDFrame, face: Face, depth_m: np.ndarray | None, score: float,
-                now_s: float) -> StepResult:
-        """The enrolled face is in view after a self-recovery: is the tracker on it?"""
-        self._verify_until = -np.inf
-        assert self._last_track is not None
-        box = self._last_track.box
-        cx, cy = face.center
-        if box.x <= cx <= box.x + box.w and box.y <= cy <= box.y + box.h:
-            LOG.info("the tracker recovered onto the enrolled person (similarity %.2f)", score)
-            return StepResult(Mode.VERIFYING)
-        LOG.warning("the tracker recovered onto something else; the enrolled person is at %s "
-                    "(similarity %.2f): re-initialising", face.box, score)
-        self._awaiting_tracker_until = now_s + self.settings.reacquire_hold_s
-        return StepResult(Mode.VERIFYING, correction=self._sighting(frame, face, depth_m, score))
-
-    def _similarity(self, rgb: np.ndarray, face: Face) -> float:
-        assert self.gallery is not None
-        return self.gallery.similarity(self.models.embed(rgb, face))
-
     # ---- the body ---------------------------------------------------------------------------
     def _with_body(self) -> Gallery:
         """The gallery with the body's current looks (what is stored and published)."""
         assert self.gallery is not None
-        looks, anchors, risk = self.body.gallery.arrays()
-        self.gallery = replace(self.gallery, body_looks=looks if len(looks) else None, body_anchors=anchors,
-                               body_risk=risk, body_embeddings=self.body.gallery.embeddings() if len(looks) else None)
+        self.gallery = self.gallery.with_body(self.body.gallery)
         return self.gallery
 
     def _idle_step(self, frame: RGBDFrame, now_s: float) -> StepResult:
@@ -301,32 +247,3 @@ class ReidCore:
         if result.identity is not None:
             result.identity_frame_seq, result.identity_stamp_ns = frame.seq, frame.stamp_ns
         return result
-
-    def _body_search(self, frame: RGBDFrame, depth_m: np.ndarray | None, scored: list[tuple[Face, float]],
-                     faces: list[Face], now_s: float) -> StepResult:
-        decision = self.body.search(frame, depth_m, scored, now_s)
-        LOG.debug("frame %d: %s", frame.seq, decision.summary())
-        if not decision.accepted or decision.segment is None:
-            return StepResult(Mode.SEARCHING, faces=faces, body_decision=decision)
-        segment = decision.segment
-        sighting = Sighting(frame.seq, frame.stamp_ns, UpperBody(segment.box, True, segment.distance_m),
-                            segment.head_box, decision.score, decision)
-        self._awaiting_tracker_until = now_s + self.settings.reacquire_hold_s
-        LOG.info("found the enrolled person by her body: %s", decision.summary())
-        if not self._tracker_has_target:
-            self._tracker_has_target = True
-            return StepResult(Mode.SEARCHING, initial_target=sighting, faces=faces, body_decision=decision)
-        return StepResult(Mode.SEARCHING, reacquired=sighting, faces=faces, body_decision=decision)
-
-    def _sighting(self, frame: RGBDFrame, face: Face, depth_m: np.ndarray | None,
-                  similarity: float) -> Sighting:
-        body = segment_upper_body(depth_m, face.box, self._size(frame), self.settings.segmentation)
-        return Sighting(frame.seq, frame.stamp_ns, body, face.box, float(similarity))
-
-
-def _body_gallery(settings: ReidSettings, gallery: Gallery | None) -> BodyGallery | None:
-    """The body part of a stored gallery, if it has one."""
-    if gallery is None or gallery.body_looks is None:
-        return None
-    return BodyGallery.from_arrays(settings.body.match, settings.body.look, gallery.body_looks,
-                                   gallery.body_anchors, gallery.body_risk, gallery.body_embeddings)

@@ -15,12 +15,14 @@ import io
 import os
 import tempfile
 import zipfile
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
 
 from services.reid.body import VECTOR_SIZE as BODY_VECTOR_SIZE
+from services.reid.body import BodySettings
+from services.reid.bodymatch import BodyGallery, MatchSettings
 from services.reid.faces import EMBEDDING_DIM
 
 FORMAT_VERSION = 1
@@ -82,6 +84,19 @@ class Gallery:
     def similarities(self, embeddings: np.ndarray) -> np.ndarray:
         """Best gallery similarity of each row of an N x 128 array."""
         return (np.asarray(embeddings, dtype=np.float32) @ self.embeddings.T).max(axis=1)
+
+    def with_body(self, body: BodyGallery) -> Gallery:
+        """This gallery with the body gallery's current looks (what is stored and published)."""
+        looks, anchors, risk = body.arrays()
+        return replace(self, body_looks=looks if len(looks) else None, body_anchors=anchors, body_risk=risk,
+                       body_embeddings=body.embeddings() if len(looks) else None)
+
+    def body_gallery(self, match: MatchSettings, look: BodySettings) -> BodyGallery | None:
+        """The body gallery stored with this one, if it has one."""
+        if self.body_looks is None:
+            return None
+        return BodyGallery.from_arrays(match, look, self.body_looks, self.body_anchors, self.body_risk,
+                                       self.body_embeddings)
 
 
 def add_diverse(members: list[np.ndarray], candidate: np.ndarray, capacity: int,

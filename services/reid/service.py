@@ -38,9 +38,10 @@ from contextlib import ExitStack
 import cv2
 
 from services.reid.bodymatch import BodyDecision
-from services.reid.core import ReidCore, Sighting, StepResult
+from services.reid.core import ReidCore
 from services.reid.gallery import Gallery, save_gallery
 from services.reid.settings import ReidSettings
+from services.reid.steps import Sighting, StepResult
 from shared.delivery import TypedPublisher
 from shared.frame_gate import FrameGate, FrameLimits
 from shared.freshness import CaptureClock, FreshnessSettings
