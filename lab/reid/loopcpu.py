@@ -7,8 +7,9 @@ Runs ``deploy.demo`` in realtime pacing (the whole ``sim`` profile, one process 
 a real router), reads the re-id process's ``utime + stime`` from ``/proc/<pid>/stat`` once a
 second, and afterwards classes each one-second window by the tracks the recorder received in it:
 PL 0 when every track in it says PL 0 (the windows before re-id's enrolment ended have no track
-and are left out). Prints each window's CPU (% of one core), the median and p90 of the PL 0
-windows, and the load average before and after. ``--env`` passes settings to the services
+and are left out). Prints each window's CPU (% of one core) and camera rate (frames the recorder
+received: a loaded simulator renders fewer, and re-id then reads fewer), the median and p90 of
+the PL 0 windows, and the load average before and after. ``--env`` passes settings to the services
 (``HF_*`` variables reach every service through the launcher). ``--profile`` also records the
 re-id process with py-spy, if ``PYSPY`` names its executable (measurement only, never a
 dependency), into ``<out>/<run>/<scenario>/reid.speedscope.json``, from a few seconds after the enrolment.
@@ -97,17 +98,27 @@ def sample(root: subprocess.Popen, samples: list[Sample], profile: Path | None) 
         spy.wait(timeout=30)
 
 
-def windows(samples: list[Sample], recording: Path) -> list[tuple[float, set[int], float]]:
-    """(seconds since the first sample, PLs of the tracks received in the window, CPU %) per window."""
-    tracks = load_streams(recording).tracks
+@dataclass(frozen=True)
+class Window:
+    start_s: float       # since the first sample
+    pls: frozenset[int]  # PLs of the tracks the recorder received in the window
+    cpu: float           # re-id's CPU, % of one core
+    fps: float           # camera frames the recorder received per second (a loaded simulator renders fewer)
+
+
+def windows(samples: list[Sample], recording: Path) -> list[Window]:
+    streams = load_streams(recording)
+    tracks, frames = streams.tracks, [log_ns for _, log_ns in streams.frame_receipts]
     hz = os.sysconf("SC_CLK_TCK")
     out = []
     for a, b in zip(samples, samples[1:], strict=False):
         if a.pid != b.pid:
             continue   # a restarted re-id
-        pls: set[int] = {t.msg.pl for t in tracks if a.wall_ns <= t.log_ns < b.wall_ns}
-        cpu = 100.0 * (b.cpu_ticks - a.cpu_ticks) / hz / ((b.wall_ns - a.wall_ns) / 1e9)
-        out.append(((a.wall_ns - samples[0].wall_ns) / 1e9, pls, cpu))
+        pls = frozenset(t.msg.pl for t in tracks if a.wall_ns <= t.log_ns < b.wall_ns)
+        seconds = (b.wall_ns - a.wall_ns) / 1e9
+        cpu = 100.0 * (b.cpu_ticks - a.cpu_ticks) / hz / seconds
+        fps = sum(a.wall_ns <= f < b.wall_ns for f in frames) / seconds
+        out.append(Window((a.wall_ns - samples[0].wall_ns) / 1e9, pls, cpu, fps))
     return out
 
 
@@ -129,14 +140,15 @@ def run(scenario: str, seed: int, out: Path, env: dict[str, str], profile: bool)
     thread.join()
     recording = next(report.rglob("*.mcap"))
     rows = windows(samples, recording)
-    at_pl0 = [cpu for _, pls, cpu in rows if pls == {0}]
+    at_pl0 = [w.cpu for w in rows if w.pls == {0}]
+    fps = [w.fps for w in rows if w.pls == {0}]
     print(f"{scenario} seed {seed}: load before {load[0]:.2f} {load[1]:.2f}, after "
           f"{os.getloadavg()[0]:.2f} {os.getloadavg()[1]:.2f}")
-    print("  per window (s, PLs, CPU %):", " ".join(f"{t:.0f}:{''.join(map(str, sorted(p))) or '-'}:{c:.1f}"
-                                                    for t, p, c in rows))
+    print("  per window (s, PLs, CPU %, fps):", " ".join(
+        f"{w.start_s:.0f}:{''.join(map(str, sorted(w.pls))) or '-'}:{w.cpu:.1f}:{w.fps:.0f}" for w in rows))
     if at_pl0:
         print(f"  PL 0: {len(at_pl0)} windows, median {statistics.median(at_pl0):.1f} %, p90 {p90(at_pl0):.1f} %, "
-              f"below 5 %: {sum(c < 5 for c in at_pl0)}")
+              f"below 5 %: {sum(c < 5 for c in at_pl0)}; camera {statistics.median(fps):.0f} fps (median)")
     return at_pl0
 
 
