@@ -36,7 +36,7 @@ import numpy as np
 
 from shared.bus import SHM_POOL_BYTES, ZenohBus
 from shared.codec import decode, encode
-from shared.delivery import Decoder, Latest
+from shared.delivery import Decoder, Latest, Payload
 from shared.geometry import kinect_intrinsics
 from shared.runtime import GIL_SWITCH_INTERVAL_S
 from shared.schemas import RGBDFrame
@@ -75,7 +75,7 @@ class _TimedLatest(Latest[RGBDFrame]):
 
     arrived_ns = 0
 
-    def offer(self, key: str, payload: bytes) -> None:
+    def offer(self, key: str, payload: bytes | Payload) -> None:
         self.arrived_ns = time.monotonic_ns()
         super().offer(key, payload)
 
