@@ -132,14 +132,22 @@ class FaceEmbedder:
         return self.embed_aligned(align_face(rgb, face.landmarks))
 
 
+class Embeds(Protocol):
+    """An SFace runtime (``FaceEmbedder`` on cv2.dnn, ``services.reid.sface_openvino``)."""
+
+    def embed_aligned(self, aligned_rgb: np.ndarray) -> np.ndarray: ...
+
+    def embed(self, rgb: np.ndarray, face: Face) -> np.ndarray: ...
+
+
 class FaceModels:
     """The detector and embedder together, with a count of detector runs (for idle checks)."""
 
     def __init__(self, files: ModelFiles, score_threshold: float = 0.6,
-                 nms_threshold: float = 0.3, top_k: int = 50) -> None:
+                 nms_threshold: float = 0.3, top_k: int = 50, embedder: Embeds | None = None) -> None:
         self.files = files
         self.detector = FaceDetector(files, score_threshold, nms_threshold, top_k)
-        self.embedder = FaceEmbedder(files)
+        self.embedder = embedder or FaceEmbedder(files)
         self.detections_run = 0
         self.embeddings_run = 0
 
