@@ -19,10 +19,12 @@ Modes, decided on every frame:
   the run ends if the face lies inside the tracked box, otherwise the core emits a correction
   (published as ``TargetInit``, which the tracker accepts even at PL = 0, unlike
   ``Reacquired``): the PSR can recover on background or another person.
-* idle — anything else (PL < 2): the body's look is refreshed (``services.reid.bodyreid``) at
+* idle — anything else (PL < 2): ``services.reid.idle``. The body's look is refreshed at
   ``body.refresh_hz`` while the tracker is sure (PL = 0, learning), and at PL 0 the identity
-  check (``services.reid.identity``) detects faces at a low rate, in the box's head band and
-  beside it only, and judges the one on the box.
+  check detects faces at a low rate, in the box's head band and beside it only, and judges the
+  one on the box. In between, :meth:`ReidCore.needs_frame` is False: the service skips frames.
+
+The searching and verifying steps are in ``services.reid.search`` (mixed into the core).
 
 The body re-identifier works beside the face (``services.reid.bodyreid``): it is enrolled on the
 frames of the face enrolment and searched at PL = 2 on the same detections. A face match wins;
@@ -36,28 +38,26 @@ import logging
 import threading
 import time
 import uuid
-from dataclasses import replace
-from functools import partial
 
 import numpy as np
 
 from services.reid.backends import FacePipeline
 from services.reid.bodyembed import BodyEmbedder
-from services.reid.bodymatch import BodyGallery
 from services.reid.bodyreid import BodyReid
-from services.reid.bodyseg import BoxTuple, UpperBody, depth_in_metres, segment_upper_body
+from services.reid.bodyseg import BoxTuple, depth_in_metres
 from services.reid.enrol import Enrolment, EnrolStatus
-from services.reid.faces import Face, detect_in
+from services.reid.faces import Face
 from services.reid.gallery import Gallery
-from services.reid.identity import IdentityChecker, LazyFace, nose_offset
+from services.reid.idle import IdleWork
+from services.reid.search import SearchSteps
 from services.reid.settings import ReidSettings
-from services.reid.steps import Mode, Sighting, StepResult
+from services.reid.steps import Mode, StepResult
 from shared.schemas import RGBDFrame, TargetTrack
 
 LOG = logging.getLogger(__name__)
 
 
-class ReidCore:
+class ReidCore(SearchSteps):
     """Feed :meth:`on_track` with every ``TargetTrack`` and :meth:`on_frame` with frames."""
 
     def __init__(self, settings: ReidSettings, models: FacePipeline,
@@ -79,9 +79,9 @@ class ReidCore:
         self._tracker_has_target = False
         self._startup_until_s: float | None = None  # set on the first frame
         self._last_sample_frame: tuple[RGBDFrame, np.ndarray | None] | None = None
-        self.body = BodyReid(settings.body, settings.mount, _body_gallery(settings, gallery), body_embedder)
-        self.identity = IdentityChecker(settings.identity, settings.match_threshold)
-        self._body_saved_s = -np.inf
+        stored_body = None if gallery is None else gallery.body_gallery(settings.body.match, settings.body.look)
+        self.body = BodyReid(settings.body, settings.mount, stored_body, body_embedder)
+        self.idle = IdleWork(settings, models)
         if gallery is None and settings.enrol_on_start:
             self._pending_enrol = (None,)
 
@@ -153,6 +153,13 @@ class ReidCore:
         self._next_detection_s = (now_s if late else self._next_detection_s) + period
         return True
 
+    def needs_frame(self, now_s: float) -> bool:
+        """Whether the next frame would be used; False only while idle with nothing due (a frame
+        skipped then is not missed: the check and the refresh take the next one)."""
+        if self.gallery is None or self._startup_until_s is None or self.mode(now_s) is not Mode.IDLE:
+            return True
+        return self.idle.needs_frame(self.body, self._last_track, self._last_track_s, now_s)
+
     # ---- frames -----------------------------------------------------------------------------
     def on_frame(self, frame: RGBDFrame, now_s: float | None = None) -> StepResult:
         now_s = time.monotonic() if now_s is None else now_s
@@ -170,7 +177,7 @@ class ReidCore:
         mode = self.mode(now_s)
         if mode is Mode.IDLE:
             self._streak = 0
-            return self._check_identity(frame, now_s, self._refresh_body(frame, now_s))
+            return self._idle_step(frame, now_s)
         rate = self.settings.enrol_rate_hz if mode is Mode.ENROLLING else self.settings.search_rate_hz
         if not self._due(now_s, rate):
             return StepResult(mode)
@@ -222,129 +229,21 @@ class ReidCore:
                  f" (ended early: {enrolment.reason})" if enrolment.reason else "")
         return StepResult(Mode.ENROLLING, gallery=gallery, initial_target=sighting, faces=faces)
 
-    def _search_step(self, frame: RGBDFrame, faces: list[Face], depth_m: np.ndarray | None,
-                     now_s: float) -> StepResult:
-        assert self.gallery is not None
-        usable = [f for f in faces if f.box[2] >= self.settings.min_face_px]
-        scored = [(face, self._similarity(frame.rgb, face)) for face in usable]
-        best_face, best_score = max(scored, key=lambda fs: fs[1], default=(None, -1.0))
-        LOG.debug("frame %d: %d faces, best similarity %.3f (streak %d)", frame.seq, len(usable),
-                  best_score, self._streak)
-        mode = Mode.VERIFYING if now_s < self._verify_until else Mode.SEARCHING
-        if best_face is None or best_score < self.settings.match_threshold:
-            if best_face is not None:
-                self._streak = 0  # someone else, or not clearly the person: start again
-            # no face in view matches: the body may tell (a face on a candidate can veto it)
-            if mode is Mode.SEARCHING and self.settings.body.enabled and len(self.body.gallery):
-                return self._body_search(frame, depth_m, scored, faces, now_s)
-            return StepResult(mode, faces=faces)
-        self.body.matcher.reset()   # the face is in view and matches: it decides
-        if now_s - self._last_match_s > self.settings.match_gap_s:
-            self._streak = 0  # matches too far apart do not count as consecutive
-        self._last_match_s = now_s
-        self._streak += 1
-        if self._streak < self.settings.consecutive_matches:
-            return StepResult(mode, faces=faces)
-        self._streak = 0
-        if mode is Mode.VERIFYING:
-            return self._verify(frame, best_face, depth_m, best_score, now_s)
-        sighting = self._sighting(frame, best_face, depth_m, best_score)
-        self._awaiting_tracker_until = now_s + self.settings.reacquire_hold_s
-        if not self._tracker_has_target:
-            self._tracker_has_target = True
-            LOG.info("found the enrolled person (similarity %.2f): initial target", best_score)
-            return StepResult(Mode.SEARCHING, initial_target=sighting, faces=faces)
-        LOG.info("reacquired the enrolled person (similarity %.2f)", best_score)
-        return StepResult(Mode.SEARCHING, reacquired=sighting, faces=faces)
-
-    def _verify(self, frame: RGBDFrame, face: Face, depth_m: np.ndarray | None, score: float,
-                now_s: float) -> StepResult:
-        """The enrolled face is in view after a self-recovery: is the tracker on it?"""
-        self._verify_until = -np.inf
-        assert self._last_track is not None
-        box = self._last_track.box
-        cx, cy = face.center
-        if box.x <= cx <= box.x + box.w and box.y <= cy <= box.y + box.h:
-            LOG.info("the tracker recovered onto the enrolled person (similarity %.2f)", score)
-            return StepResult(Mode.VERIFYING)
-        LOG.warning("the tracker recovered onto something else; the enrolled person is at %s "
-                    "(similarity %.2f): re-initialising", face.box, score)
-        self._awaiting_tracker_until = now_s + self.settings.reacquire_hold_s
-        return StepResult(Mode.VERIFYING, correction=self._sighting(frame, face, depth_m, score))
-
-    def _similarity(self, rgb: np.ndarray, face: Face) -> float:
-        assert self.gallery is not None
-        return self.gallery.similarity(self.models.embed(rgb, face))
-
-    def _check_identity(self, frame: RGBDFrame, now_s: float, result: StepResult) -> StepResult:
-        """Idle at PL 0: now and then, is the face on the tracked box hers?"""
-        track = self._last_track
-        if (self.gallery is None or track is None or track.pl != 0
-                or now_s - self._last_track_s > self.settings.track_stale_s or not self.identity.due(now_s)):
-            return result
-        box = (track.box.x, track.box.y, track.box.w, track.box.h)
-        region = self.identity.region(box, *self._size(frame))
-        faces = [] if region is None else detect_in(self.models, frame.rgb, region)
-        seen = [LazyFace(face.box, nose_offset(face.landmarks), partial(self._similarity, frame.rgb, face))
-                for face in faces if face.box[2] >= self.settings.identity.min_face_px]
-        result.identity = self.identity.judge(track.track_id, box, seen)
-        result.identity_frame_seq, result.identity_stamp_ns = frame.seq, frame.stamp_ns
-        return result
-
     # ---- the body ---------------------------------------------------------------------------
     def _with_body(self) -> Gallery:
         """The gallery with the body's current looks (what is stored and published)."""
         assert self.gallery is not None
-        looks, anchors, risk = self.body.gallery.arrays()
-        self.gallery = replace(self.gallery, body_looks=looks if len(looks) else None, body_anchors=anchors,
-                               body_risk=risk, body_embeddings=self.body.gallery.embeddings() if len(looks) else None)
+        self.gallery = self.gallery.with_body(self.body.gallery)
         return self.gallery
 
-    def _refresh_body(self, frame: RGBDFrame, now_s: float) -> StepResult:
-        """Idle: measure the tracked person's look now and then while the tracker is sure."""
-        if self.gallery is None or not self.settings.body.enabled:
+    def _idle_step(self, frame: RGBDFrame, now_s: float) -> StepResult:
+        """Idle: the body refresh and the identity check, when due (``services.reid.idle``)."""
+        if self.gallery is None:
             return StepResult(Mode.IDLE)
-        self.body.remember(frame)
-        if not self.body.refresh_due(self._last_track, now_s):
-            return StepResult(Mode.IDLE)
-        assert self._last_track is not None
-        # the track describes a frame the tracker had: usually one or two before the newest
-        tracked = self.body.frame_of(self._last_track.frame_seq)
-        if tracked is None:
-            return StepResult(Mode.IDLE)
-        frame = tracked
-        depth_m = depth_in_metres(frame.depth, frame.intrinsics.depth_scale)
-        changed = self.body.refresh(frame, depth_m, self._last_track, now_s)
-        if changed and now_s - self._body_saved_s >= self.settings.body_save_s:
-            self._body_saved_s = now_s
-            return StepResult(Mode.IDLE, gallery=self._with_body())
-        return StepResult(Mode.IDLE)
-
-    def _body_search(self, frame: RGBDFrame, depth_m: np.ndarray | None, scored: list[tuple[Face, float]],
-                     faces: list[Face], now_s: float) -> StepResult:
-        decision = self.body.search(frame, depth_m, scored, now_s)
-        LOG.debug("frame %d: %s", frame.seq, decision.summary())
-        if not decision.accepted or decision.segment is None:
-            return StepResult(Mode.SEARCHING, faces=faces, body_decision=decision)
-        segment = decision.segment
-        sighting = Sighting(frame.seq, frame.stamp_ns, UpperBody(segment.box, True, segment.distance_m),
-                            segment.head_box, decision.score, decision)
-        self._awaiting_tracker_until = now_s + self.settings.reacquire_hold_s
-        LOG.info("found the enrolled person by her body: %s", decision.summary())
-        if not self._tracker_has_target:
-            self._tracker_has_target = True
-            return StepResult(Mode.SEARCHING, initial_target=sighting, faces=faces, body_decision=decision)
-        return StepResult(Mode.SEARCHING, reacquired=sighting, faces=faces, body_decision=decision)
-
-    def _sighting(self, frame: RGBDFrame, face: Face, depth_m: np.ndarray | None,
-                  similarity: float) -> Sighting:
-        body = segment_upper_body(depth_m, face.box, self._size(frame), self.settings.segmentation)
-        return Sighting(frame.seq, frame.stamp_ns, body, face.box, float(similarity))
-
-
-def _body_gallery(settings: ReidSettings, gallery: Gallery | None) -> BodyGallery | None:
-    """The body part of a stored gallery, if it has one."""
-    if gallery is None or gallery.body_looks is None:
-        return None
-    return BodyGallery.from_arrays(settings.body.match, settings.body.look, gallery.body_looks,
-                                   gallery.body_anchors, gallery.body_risk, gallery.body_embeddings)
+        track, track_s = self._last_track, self._last_track_s
+        gallery = self.idle.refresh_body(frame, self.body, track, now_s, self._with_body)
+        result = StepResult(Mode.IDLE, gallery=gallery)
+        result.identity = self.idle.check_identity(frame, self.gallery, track, track_s, now_s)
+        if result.identity is not None:
+            result.identity_frame_seq, result.identity_stamp_ns = frame.seq, frame.stamp_ns
+        return result
