@@ -82,6 +82,16 @@ class FollowingSettings(BaseModel):
         "back too -- with depth, a stable depth keeps PL at 0 through an occlusion that starts at the "
         "box edge, and learning those frames lets the model adopt the occluder (docs/credibility.md)",
     )
+    learn_on_invalid_depth: bool = Field(
+        default=False,
+        description="with the high-confidence update on, also learn on PL 0 frames whose box has no valid "
+        "depth (-1: too few usable pixels in its centre -- nearer than depth.min_m, beyond depth.max_m, "
+        "no reading) although the source supplies depth. Off: such frames are not high confidence and are "
+        "held back; PL is left as it is (beyond the range she may still be the one in the box). Session 11, "
+        "passer_between seed 1: the frame the passer stepped in front (nearer than the sensor reads, 91 % of "
+        "the box centre without a reading) had a PSR just above PSR_Aver*w_min (16.1 against 15.4) and was "
+        "learned (docs/credibility.md). RGB-only sources (no depth at all) are not affected",
+    )
 
     @field_validator("tracker")
     @classmethod
@@ -207,8 +217,10 @@ class Following:
         depth_m = self._depth(box, depth, depth_scale)
         assessment = self.credibility.update(psr(result.response), depth_m, stamp_s,
                                              self._sighting(image, box, depth, depth_scale, depth_m, focal))
+        no_valid_depth = depth_m is not None and depth_m < 0.0  # the source has depth, the box has none
         credible = (assessment.pl == 0 and not assessment.depth_jumped and not assessment.suspicious
-                    and (self.settings.learn_on_low_psr or not assessment.low))
+                    and (self.settings.learn_on_low_psr or not assessment.low)
+                    and (self.settings.learn_on_invalid_depth or not no_valid_depth))
         learn = credible or not self.settings.high_confidence_update
         if learn:
             self._tracker.learn()

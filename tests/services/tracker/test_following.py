@@ -135,3 +135,34 @@ def test_frames_whose_depth_jumped_are_not_learned_even_at_pl0() -> None:
     assert [v.assessment.pl for v in verdicts] == [0] * 9
     assert [v.learned for v in verdicts] == [True] * 4 + [False] * 2 + [True] * 3
     assert [v.assessment.depth_jumped for v in verdicts] == [False] * 4 + [True] * 2 + [False] * 3
+
+
+def test_frames_whose_box_has_no_valid_depth_are_not_learned() -> None:
+    """Session 11, passer_between: the passer steps in front nearer than the sensor reads, the box's
+    depth turns invalid while the PSR is still fine (PL 0): that frame is not high confidence. The image
+    (so the PSR) stays the same; only the depth in the box turns invalid -- no reading, nearer than
+    ``min_m``, beyond ``max_m`` -- and learning resumes once it is valid again."""
+    valid = np.full((120, 160), 2000, np.uint16)
+    no_reading, too_near, too_far = valid.copy(), valid.copy(), valid.copy()
+    no_reading[30:70, 40:60] = 0  # the box (40, 30, 20, 40): its central region has no reading
+    too_near[30:70, 40:60] = 300  # 0.3 m < min_m 0.5
+    too_far[30:70, 40:60] = 6000  # 6 m > max_m 4.5
+    depths = [valid] * 4 + [no_reading, too_near, too_far] + [valid] * 3
+    for allowed in (False, True):
+        factory = TrackerFactory([10.0] * len(depths))
+        following = Following(FollowingSettings(credibility=CRED, learn_on_invalid_depth=allowed), factory)
+        following.start(IMAGE, (40.0, 30.0, 20.0, 40.0), valid)
+        verdicts = [following.step(IMAGE, 0.1 * (i + 1), d) for i, d in enumerate(depths)]
+        assert [v.depth_m for v in verdicts[4:7]] == [-1.0] * 3
+        assert [v.assessment.pl for v in verdicts] == [0] * len(depths)  # PL is left as it is
+        assert not any(v.assessment.low for v in verdicts)
+        assert [v.learned for v in verdicts] == [True] * 4 + [allowed] * 3 + [True] * 3
+        assert factory.made[0].calls.count("learn") == following.learn_calls == sum(v.learned for v in verdicts)
+
+
+def test_rgb_only_frames_are_learned_without_depth() -> None:
+    """No depth at all (OTB, a webcam) is not an invalid depth: the high-confidence update is the PSR's."""
+    following = Following(FollowingSettings(credibility=CRED), TrackerFactory([10.0] * 8))
+    following.start(IMAGE, (40.0, 30.0, 20.0, 40.0))
+    verdicts = [following.step(IMAGE, 0.1 * (i + 1)) for i in range(8)]
+    assert all(v.learned and v.depth_m == -1.0 for v in verdicts)
