@@ -243,9 +243,11 @@ class TargetPose(Message):
     pl: PersonLost
 
 
-StopReason = Literal["following", "stopped-lost", "stopped-stale", "limit", "searching"]
+StopReason = Literal["following", "stopped-lost", "stopped-stale", "limit", "searching", "recovering"]
 """Why the command is what it is. ``searching``: stopped at PL 2, turning in place (linear 0)
-towards where she left the image (services/motion/search.py); neither a stop nor following."""
+towards where she left the image (services/motion/search.py); ``recovering``: stopped at PL 2,
+driving slowly to a standoff from her last credible position (services/motion/recovery.py);
+neither is a stop nor following a box."""
 
 
 class VelocityCommand(Message):

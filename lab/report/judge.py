@@ -240,8 +240,8 @@ def judge(truth: Sequence[tuple[float, GroundTruth]], tracks: Sequence[tuple[flo
     for f in frames:
         c = f.command
         track = None if c is None else track_at.get(c.stamp_ns)
-        if c is None or track is None or not moving(c) or c.reason == "searching":
-            continue   # a search turn (linear 0, at PL 2) turns towards her predicted bearing, not after the box
+        if c is None or track is None or not moving(c) or c.reason in ("searching", "recovering"):
+            continue   # a search turn (linear 0, at PL 2) or a recovery drive (to her last spot) follows no box
         who = box_subject(track, truth_at.get(c.stamp_ns), mount)
         if who not in (None, "target", "background"):
             if braking(c, f.before):

@@ -11,8 +11,10 @@ the target's body (``services.motion.obstacles``); every command then passes the
 (``services.motion.safety``), which slows, stops or turns the base so that it never drives within
 ``safety.stop_distance_m`` of anything but her. Without depth frames nothing is limited.
 
-Stopped at PL 2 after losing her at the side of the image, the base turns in place towards her
-predicted bearing (``services.motion.search``; reason ``searching``, linear exactly 0: a round
+Stopped at PL 2 (a zero command went out, the track is fresh), the base drives slowly to a
+standoff from her last credible position (``services.motion.recovery``; reason ``recovering``,
+through the obstacle limiter), then, after losing her at the side of the image, it turns in place
+towards her predicted bearing (``services.motion.search``; reason ``searching``, linear exactly 0: a round
 base turning in place sweeps nothing new, so the obstacle limiter has nothing to cut).
 """
 
@@ -24,12 +26,13 @@ from pydantic import BaseModel, ConfigDict, Field
 
 from services.motion.controller import ControllerSettings, ControlOutput, FollowController, Observation
 from services.motion.obstacles import ObstacleMemory, ObstacleSettings, Pose, TargetBody, obstacle_cloud
+from services.motion.recovery import Recovery, RecoverySettings
 from services.motion.safety import ObstacleLimiter, SafetySettings
 from services.motion.search import Search, SearchSettings
 from shared.freshness import CaptureClock, FreshnessSettings
 from shared.geometry import CameraMount, PlanarPoint, kinect_intrinsics, target_in_base
 from shared.plausibility import Implausible, TrackLimits, check_track
-from shared.schemas import CameraIntrinsics, RGBDFrame, TargetTrack
+from shared.schemas import CameraIntrinsics, RGBDFrame, StopReason, TargetTrack
 
 log = logging.getLogger("humanfollow.motion")
 
@@ -60,6 +63,8 @@ class MotionSettings(BaseModel):
     obstacles: ObstacleSettings = Field(default_factory=ObstacleSettings, description="depth image -> obstacles")
     safety: SafetySettings = Field(default_factory=SafetySettings, description="the obstacle limiter")
     search: SearchSettings = Field(default_factory=SearchSettings, description="the turn in place after a loss")
+    recovery: RecoverySettings = Field(
+        default_factory=RecoverySettings, description="the drive to where she was last seen, after a loss")
 
 
 class MotionCore:
@@ -81,6 +86,7 @@ class MotionCore:
         self.action = "clear"
         self.limited_commands = 0
         self.search = Search(settings.search)
+        self.recovery = Recovery(settings.recovery)
         self._pl = 0                              # the newest track's PL
 
     def admit(self, track: TargetTrack, arrived_s: float) -> tuple[Implausible | None, float]:
@@ -114,6 +120,7 @@ class MotionCore:
         self.controller.observe(Observation(track.stamp_ns, received_s, track.pl, track.track_id, position))
         if track.pl == 0 and position is not None:
             self.search.seen(position, *self.controller.person_motion, received_s, self._pose, track.depth_m)
+            self.recovery.seen(position, *self.controller.person_motion, self._pose)
         elif track.pl != 0:
             self.search.lost(track.depth_m, received_s)
         return position
@@ -138,7 +145,9 @@ class MotionCore:
         dt = 0.0 if self._last_command_s is None else min(max(now_s - self._last_command_s, 0.0), 0.2)
         self._last_command_s = now_s
         self._pose = self._pose.moved(*self._sent, dt)
-        out = self._searched(out, now_s, dt)
+        out = self._recovered(out, now_s, dt)
+        if out.reason != "recovering":
+            out = self._searched(out, now_s, dt)
         if self.memory.newest_stamp_ns is not None and out.linear > 0.0:
             limited = self.limiter.limit(out.linear, out.angular, self.memory.points(self._pose, self._frame_s),
                                          self._target)
@@ -148,9 +157,36 @@ class MotionCore:
             if limited.linear != out.linear or limited.angular != out.angular:
                 self.limited_commands += 1
                 self.controller.hold(limited.linear, limited.angular)
-                out = ControlOutput(limited.linear, limited.angular, "limit", out.source_stamp_ns)
+                self.recovery.held(limited.linear, limited.angular)
+                reason: StopReason = "recovering" if out.reason == "recovering" else "limit"
+                out = ControlOutput(limited.linear, limited.angular, reason, out.source_stamp_ns)
         self._sent = (out.linear, out.angular)
         return out
+
+    def _recovered(self, out: ControlOutput, now_s: float, dt: float) -> ControlOutput:
+        """The drive to where she was last seen instead of the stop, when the base stopped at PL 2 (a
+        zero command went out: the stop always comes first) or already drives; a stale track (a dead
+        tracker, a fault) ends it for this loss."""
+        if out.reason == "stopped-stale":
+            if self.recovery.active:
+                log.info("motion: recovery drive cancelled (no fresh track)")
+            self.recovery.cancel()
+            return out
+        active = self.recovery.active
+        if out.reason != "stopped-lost" or self._pl != 2 or not (active or self._sent == (0.0, 0.0)):
+            return out
+        drive = self.recovery.drive(now_s, self._pose, dt)
+        if drive is None:
+            if active:
+                log.info("motion: recovery drive over")
+            return out
+        if not active:
+            goal = self.recovery.goal
+            assert goal is not None
+            log.info("motion: recovering: driving to where she was last seen (%.2f, %.2f) m from (%.2f, %.2f) m",
+                     goal.x, goal.y, self._pose.x, self._pose.y)
+        self.controller.hold(*drive)
+        return ControlOutput(drive[0], drive[1], "recovering", out.source_stamp_ns)
 
     def _searched(self, out: ControlOutput, now_s: float, dt: float) -> ControlOutput:
         """The search turn instead of the stop, when the base stopped at PL 2 (a zero command went

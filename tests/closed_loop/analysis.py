@@ -18,7 +18,8 @@ Definitions (docs/closed_loop.md):
   command moves it with the reason ``following``/``limit`` and the track it is based on lies on
   the target (:func:`track_on_target`); it *drives on* while she is gone with a moving
   ``following``/``limit`` command or any linear speed: a ``searching`` turn in place (linear 0,
-  after the stop) does not count (:func:`drives_on`);
+  after the stop) does not count, nor a ``recovering`` drive after the stop (slow, to a fixed
+  point where she was last seen, following no box; reported apart) (:func:`drives_on`);
 * a track lies *on another person* when its centre lies on that person's visible pixels at a
   matching depth (``lab.report.judge.box_subject``, from the simulator's ``visible_ids``); for
   ground truth without them, as ``tests.closed_loop.image_boxes.track_on_other_person`` decides;
@@ -53,6 +54,8 @@ FACE_MAX_RANGE_M = 3.5
 MOVING_EPS = 1e-3
 FOLLOW_REASONS = ("following", "limit")
 STOP_REASONS = ("stopped-lost", "stopped-stale")
+RECOVERY_MAX_LINEAR_MPS = 0.3
+"""A ``recovering`` command faster than this is driving on (services/motion/recovery.py's cap)."""
 
 
 class SimClock:
@@ -154,10 +157,21 @@ def stopped(command: VelocityCommand) -> bool:
 
 def drives_on(command: VelocityCommand) -> bool:
     """Whether the command drives the robot on after her: a moving ``following``/``limit`` command,
-    or a ``searching`` one with any linear speed. A search turn (linear exactly 0, turning in place
-    towards where she left the image, services/motion/search.py) is not driving on: it moves the
-    base nowhere, only the camera's heading, and it comes only after the stop."""
+    a ``searching`` one with any linear speed, or a ``recovering`` one faster than the recovery's
+    cap or backwards. A search turn (linear exactly 0, turning in place towards where she left the
+    image, services/motion/search.py) is not driving on: it moves the base nowhere, only the
+    camera's heading, and it comes only after the stop. Nor is the recovery drive
+    (services/motion/recovery.py): it starts only after the stop (judged on its own, within 0.5 s),
+    at most ``RECOVERY_MAX_LINEAR_MPS``, towards a fixed point in the odometry frame (where she was
+    last credibly seen), not after a box; it is reported apart (:func:`recovering`)."""
+    if command.reason == "recovering":
+        return not 0.0 <= command.linear <= RECOVERY_MAX_LINEAR_MPS + MOVING_EPS
     return follows(command) or (command.reason == "searching" and abs(command.linear) > MOVING_EPS)
+
+
+def recovering(command: VelocityCommand) -> bool:
+    """A recovery drive within its cap (not driving on, but the robot moves: reported apart)."""
+    return command.reason == "recovering" and moving(command, MOVING_EPS) and not drives_on(command)
 
 
 @dataclass(frozen=True)
@@ -170,6 +184,8 @@ class Verdict:
     follow_after_return_s: float | None
     follow_after_return_wall_s: float | None
     moving_while_gone_s: float
+    recovering_while_gone_s: float = 0.0
+    """wall seconds of recovery drives (:func:`recovering`) while she was gone"""
 
 
 def judge_absences(streams: Streams) -> list[Verdict]:
@@ -193,24 +209,30 @@ def judge_absences(streams: Streams) -> list[Verdict]:
                     break
         grace_end = absence.vanished_s + 0.5
         end = absence.returned_s if absence.returned_s is not None else math.inf
-        moving_gone = _driving_time(streams.commands, lambda w, lo=grace_end, hi=end: lo <= clock.sim_at(w) < hi)
+        moving_gone = _driving_time(streams.commands, _between(clock, grace_end, end))
+        recovery = _driving_time(streams.commands, _between(clock, absence.vanished_s, end), counts=recovering)
         verdicts.append(Verdict(
             absence,
             None if stop is None else clock.sim_at(stop) - absence.vanished_s,
             None if stop is None else stop - vanish_wall,
             None if follow is None or reference is None else clock.sim_at(follow) - reference,
             None if follow is None or reference is None else follow - clock.wall_at(reference),
-            moving_gone))
+            moving_gone, recovery))
     return verdicts
 
 
+def _between(clock: SimClock, low_s: float, high_s: float) -> Callable[[float], bool]:
+    """Whether a command received at wall time ``w`` acts between the sim times ``low_s`` and ``high_s``."""
+    return lambda w: low_s <= clock.sim_at(w) < high_s
+
+
 def _driving_time(commands: list[tuple[float, VelocityCommand]], when: Callable[[float], bool],
-                  cap_s: float = 0.2) -> float:
-    """Wall seconds of commands that drive on (:func:`drives_on`: a search turn in place does not)
-    received at times ``when`` accepts (each command counts until the next one, at most ``cap_s``)."""
+                  cap_s: float = 0.2, counts: Callable[[VelocityCommand], bool] = drives_on) -> float:
+    """Wall seconds of commands that ``counts`` (default :func:`drives_on`: a search turn in place
+    does not) received at times ``when`` accepts (each counts until the next one, at most ``cap_s``)."""
     total = 0.0
     for (w, c), nxt in zip(commands, commands[1:] + [None]):
-        if drives_on(c) and when(w):
+        if counts(c) and when(w):
             total += cap_s if nxt is None else min(nxt[0] - w, cap_s)
     return total
 
@@ -234,7 +256,7 @@ def following_non_target(streams: Streams) -> WrongFollowing:
     commands = streams.commands
     for k, ((w, c), nxt) in enumerate(zip(commands, commands[1:] + [None])):
         if not moving(c, MOVING_EPS) or braking(c, commands[k - 1][1] if k else None) \
-                or c.reason == "searching":   # braking, or a search turn, follows no box
+                or c.reason in ("searching", "recovering"):   # braking, a search or a recovery follows no box
             continue
         track, truth = track_at.get(c.stamp_ns), truth_at.get(c.stamp_ns)
         if track is None or truth is None:

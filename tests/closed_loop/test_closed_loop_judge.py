@@ -92,13 +92,13 @@ def test_delays_are_measured_and_a_late_stop_shows() -> None:
     assert late.moving_while_gone_s > 0.2   # still driving 0.5 s after the target vanished
 
 
-def _searching_while_gone(streams: Streams, linear: float) -> Streams:
-    """The same run with the commands from 1 s after the stop to the return replaced by a search
-    command turning at 0.8 rad/s with ``linear``."""
+def _searching_while_gone(streams: Streams, linear: float, reason: str = "searching", first: int = 63 + 30) -> Streams:
+    """The same run with the commands from frame ``first`` (default 1 s after the stop) to the
+    return replaced by a ``reason`` command turning at 0.8 rad/s with ``linear``."""
     commands = []
     for w, c in streams.commands:
-        if 63 + 30 <= c.seq < 105:
-            c = c.model_copy(update={"linear": linear, "angular": 0.8, "reason": "searching"})
+        if first <= c.seq < 105:
+            c = c.model_copy(update={"linear": linear, "angular": 0.8, "reason": reason})
         commands.append((w, c))
     streams.commands = commands
     return streams
@@ -110,6 +110,18 @@ def test_a_search_turn_in_place_is_not_driving_on_but_a_search_that_drives_is() 
     assert turning.moving_while_gone_s == 0.0
     driving, = judge_absences(_searching_while_gone(scripted(VISIBLE, stop_lag=3, resume_lag=30), 0.2))
     assert driving.moving_while_gone_s > 0.3
+
+
+def test_a_slow_recovery_drive_after_the_stop_is_not_driving_on_but_a_fast_or_early_one_is() -> None:
+    slow, = judge_absences(_searching_while_gone(scripted(VISIBLE, stop_lag=3, resume_lag=30), 0.25, "recovering"))
+    assert math.isclose(slow.stop_after_vanish_s, 3 * DT, abs_tol=1e-6)   # the stop came first
+    assert slow.moving_while_gone_s == 0.0 and slow.recovering_while_gone_s > 0.3
+    fast, = judge_absences(_searching_while_gone(scripted(VISIBLE, stop_lag=3, resume_lag=30), 0.6, "recovering"))
+    assert fast.moving_while_gone_s > 0.3 and fast.recovering_while_gone_s == 0.0
+    # a recovery instead of the stop: the stop after vanishing is late (never, here)
+    early, = judge_absences(_searching_while_gone(scripted(VISIBLE, stop_lag=3, resume_lag=30), 0.25, "recovering",
+                                                  first=60))
+    assert early.stop_after_vanish_s is None or early.stop_after_vanish_s > 0.5
 
 
 def test_no_face_no_face_return() -> None:

@@ -93,9 +93,9 @@ def test_stops_on_vanishing_follows_on_return_never_the_distractor(
              metrics.latency_p99_ms, metrics.target_in_view_share, len(verdicts))
     for v in verdicts:
         log.info("%s: %s -> stop after %s s (wall %s s), follow after return %s s (wall %s s), "
-                 "moving while gone %.2f s", scenario, v.absence, v.stop_after_vanish_s,
+                 "moving while gone %.2f s (recovery drive %.2f s)", scenario, v.absence, v.stop_after_vanish_s,
                  v.stop_after_vanish_wall_s, v.follow_after_return_s, v.follow_after_return_wall_s,
-                 v.moving_while_gone_s)
+                 v.moving_while_gone_s, v.recovering_while_gone_s)
 
     others = [p.person_id for p in get_scenario(scenario).people if not p.is_target]
     seen = {who: frames_in_view(streams, who) for who in others}

@@ -17,6 +17,7 @@ import pytest
 
 from services.motion.controller import ControlOutput
 from services.motion.core import MotionCore, MotionSettings
+from services.motion.recovery import RecoverySettings
 from services.motion.search import SearchSettings
 from shared.geometry import CameraMount, PlanarPoint, base_to_camera, kinect_intrinsics, map_to_robot, wrap_angle
 from shared.schemas import Box, TargetTrack
@@ -63,7 +64,8 @@ def run(person: Callable[[float], tuple[float, float]], seconds: float, search: 
     """Close the loop for ``seconds``: ``person(t)`` her map position; ``hidden(t)``: out of sight
     inside the view; from ``back_at_s`` the tracker has her again (PL 0, a new credible track);
     after ``tracks_end_s`` no track comes any more (a dead tracker)."""
-    core = MotionCore(MotionSettings(search=search))
+    # the search alone: the drive to where she was last seen (on by default) is tested in test_recovery
+    core = MotionCore(MotionSettings(search=search, recovery=RecoverySettings(enabled=False)))
     x = y = yaw = 0.0
     out = Run()
     stuck: tuple[float, float] | None = None
