@@ -149,8 +149,9 @@ class MotionCore:
         if out.reason != "recovering":
             out = self._searched(out, now_s, dt)
         if self.memory.newest_stamp_ns is not None and out.linear > 0.0:
+            towards = self.recovery.goal_in_base(self._pose) if out.reason == "recovering" else self._target
             limited = self.limiter.limit(out.linear, out.angular, self.memory.points(self._pose, self._frame_s),
-                                         self._target)
+                                         towards)
             if limited.action != self.action:
                 log.info("motion: obstacle limiter %s (free %.2f m)", limited.action, limited.free_m)
                 self.action = limited.action

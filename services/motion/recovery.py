@@ -20,7 +20,8 @@ at the standoff (``services.motion.controller.braking_speed``), speed changes at
 ``accel_mps2``. It ends at the standoff, after ``time_limit_s`` or ``max_distance_m`` driven,
 whichever comes first; then the search after a loss (``services.motion.search``, if on) and then
 it stands. Every command still passes the obstacle limiter (motion's core), so it stops short of
-anything in its path. A credible track at any moment ends it (normal following); one drive per
+anything in its path, and detours round what blocks the straight path to the goal as it does for
+her. A credible track at any moment ends it (normal following); one drive per
 loss.
 
 When (the caller, ``services.motion.core``, checks): only once the controller has *stopped* (a
@@ -169,6 +170,15 @@ class Recovery:
         self._linear += max(-step_v, min(step_v, want_v - self._linear))
         self._angular += max(-step_w, min(step_w, want_w - self._angular))
         return self._linear, self._angular
+
+    def goal_in_base(self, pose: Pose) -> PlanarPoint | None:
+        """The goal in ``base_link`` from the base at ``pose`` (the obstacle limiter detours towards it)."""
+        goal = self._goal
+        if goal is None:
+            return None
+        c, s = math.cos(pose.yaw), math.sin(pose.yaw)
+        dx, dy = goal.x - pose.x, goal.y - pose.y
+        return PlanarPoint(c * dx + s * dy, -s * dx + c * dy)
 
     def held(self, linear: float, angular: float) -> None:
         """The speeds actually sent (after the obstacle limiter): the next step ramps from these."""

@@ -41,8 +41,8 @@ def run(person: Callable[[float], tuple[float, float]], seconds: float, hidden_a
         wall_x: float | None = None) -> Run:
     """Close the loop: ``person(t)`` her map position; hidden from ``hidden_at_s``, back (PL 0)
     from ``back_at_s``; no tracks after ``tracks_end_s`` (a dead tracker); ``pl2``: the tracker
-    reaches PL 2 (else it stays at PL 1); ``wall_x``: a panel 0.8 m wide across the path at this
-    map x, seen in the depth frames."""
+    reaches PL 2 (else it stays at PL 1); ``wall_x``: a wall 3 m wide across the path at this
+    map x, seen in the depth frames (no detour round it within the limiter's 0.45 rad)."""
     core = MotionCore(settings or MotionSettings())
     x = y = yaw = 0.0
     out = Run()
@@ -50,8 +50,9 @@ def run(person: Callable[[float], tuple[float, float]], seconds: float, hidden_a
     for seq in range(round(seconds / DT)):
         t = seq * DT
         if wall_x is not None:
-            assert abs(yaw) < 0.05 and abs(y) < 0.05   # the panel is rendered for a base facing +x
-            frame_depth = depth_image(column(wall_x - x, (-0.4, 0.4)), floor())
+            # drawn square to the base's heading: near enough while it faces +x within 0.15 rad
+            assert abs(yaw) < 0.15 and abs(y) < 0.1
+            frame_depth = depth_image(column(wall_x - x, (-1.5, 1.5)), floor())
             core.on_frame(RGBDFrame(stamp_ns=round(t * 1e9), seq=seq, intrinsics=K,
                                     rgb=np.zeros((K.height, K.width, 3), np.uint8), depth=frame_depth))
         her = map_to_robot(PlanarPoint(*person(t)), x, y, yaw)
@@ -138,9 +139,9 @@ def test_seen_again_during_the_drive_it_follows_her() -> None:
 
 
 def test_the_drive_goes_through_the_obstacle_limiter() -> None:
-    """A panel between the robot and where she was: the drive stops at least the stop distance short."""
+    """A wall between the robot and where she was: the drive stops at least the stop distance short."""
     settings = MotionSettings(safety=SafetySettings(enabled=True))
     r = run(lambda t: (4.0, 0.0), 14.0, hidden_at_s=2.0, settings=settings, wall_x=2.6)
     assert recovering(r)
     closest = max(x for x, _, _ in r.poses)
-    assert closest + 0.25 <= 2.6 - 0.4 + 0.02, closest   # base edge 0.4 m short of the panel
+    assert closest + 0.25 <= 2.6 - 0.4 + 0.02, closest   # base edge 0.4 m short of the wall
