@@ -21,6 +21,7 @@ base turning in place sweeps nothing new, so the obstacle limiter has nothing to
 from __future__ import annotations
 
 import logging
+from collections.abc import Callable
 
 from pydantic import BaseModel, ConfigDict, Field
 
@@ -176,10 +177,13 @@ class MotionCore:
         active = self.recovery.active
         if out.reason != "stopped-lost" or self._pl != 2 or not (active or self._sent == (0.0, 0.0)):
             return out
-        drive = self.recovery.drive(now_s, self._pose, dt)
+        refusals = self.recovery.refusals
+        drive = self.recovery.drive(now_s, self._pose, dt, self._clear_m())
         if drive is None:
             if active:
                 log.info("motion: recovery drive over")
+            elif self.recovery.refusals > refusals:
+                log.info("motion: no recovery drive (%s)", self.recovery.refused)
             return out
         if not active:
             goal = self.recovery.goal
@@ -188,6 +192,13 @@ class MotionCore:
                      goal.x, goal.y, self._pose.x, self._pose.y)
         self.controller.hold(*drive)
         return ControlOutput(drive[0], drive[1], "recovering", out.source_stamp_ns)
+
+    def _clear_m(self) -> Callable[[float], float] | None:
+        """How far a straight drive towards a heading is free (None: no obstacle view)."""
+        if not self.settings.safety.enabled or self.memory.newest_stamp_ns is None:
+            return None
+        points = self.memory.points(self._pose, self._frame_s)
+        return lambda heading: self.limiter.straight_free(points, heading)
 
     def _searched(self, out: ControlOutput, now_s: float, dt: float) -> ControlOutput:
         """The search turn instead of the stop, when the base stopped at PL 2 (a zero command went

@@ -39,6 +39,7 @@ capped, and the goal is a fixed point in the odometry frame, not a box. It is re
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 
 from pydantic import BaseModel, ConfigDict, Field
@@ -104,6 +105,10 @@ class Recovery:
         self._over = False
         self._linear = 0.0
         self._angular = 0.0
+        self.refusals = 0
+        self.refused = ""
+        """why the last loss had no drive: ``near`` (the goal is within reach already), ``blind`` (no
+        obstacle view), ``blocked`` (something stands in the straight path to it); empty: it drove"""
 
     @property
     def active(self) -> bool:
@@ -128,6 +133,7 @@ class Recovery:
         self._start = None
         self._over = False
         self._linear = self._angular = 0.0
+        self.refused = ""
 
     def cancel(self) -> None:
         """A stale track or a fault: no drive, now or later in this loss."""
@@ -142,14 +148,32 @@ class Recovery:
             lead_x, lead_y = lead_x * s.max_lead_m / lead, lead_y * s.max_lead_m / lead
         return Goal(x + lead_x, y + lead_y)
 
-    def drive(self, now_s: float, pose: Pose, dt: float) -> tuple[float, float] | None:
+    def drive(self, now_s: float, pose: Pose, dt: float,
+              clear_m: Callable[[float], float] | None) -> tuple[float, float] | None:
         """The drive's (linear, angular) at ``now_s`` (the caller found the base stopped at PL 2, on a
-        fresh track), or None when there is nothing (more) to drive: the caller then stands."""
+        fresh track), or None when there is nothing (more) to drive: the caller then stands.
+
+        ``clear_m(heading)``: how far a straight drive towards ``heading`` (rad, base frame) is free
+        of obstacles (the obstacle limiter's measure); None without an obstacle view (the limiter
+        off, or no depth frames yet). The drive starts only if the straight path to the standoff
+        is free: it cannot see her, so it must see its way; and where something stands between
+        the robot and her last position (the door frame she went round in ``long_disappearance``),
+        turning and driving there faces the robot away from where she comes back (session 11:
+        she returned out of view and was never re-found), so it stands instead."""
         s = self.settings
         if not s.enabled or self._seen is None or self._over:
             return None
         if self._started_s is None:
             self._goal = self._goal_of(*self._seen)
+            towards = self.goal_in_base(pose)
+            assert towards is not None
+            gap = towards.distance - s.standoff_m
+            self.refused = "near" if gap < s.min_goal_m else ("blind" if clear_m is None else (
+                "blocked" if clear_m(towards.bearing) < gap else ""))
+            if self.refused:
+                self.refusals += 1
+                self._over = True
+                return None
             self._started_s, self._start = now_s, pose
         goal, start = self._goal, self._start
         assert goal is not None and start is not None
@@ -157,9 +181,7 @@ class Recovery:
         gap = math.hypot(dx, dy) - s.standoff_m
         bearing = wrap_angle(math.atan2(dy, dx) - pose.yaw)
         driven = math.hypot(pose.x - start.x, pose.y - start.y)
-        first = now_s == self._started_s
-        if (first and gap < s.min_goal_m) or gap <= 0.0 or now_s - self._started_s >= s.time_limit_s \
-                or driven >= s.max_distance_m:
+        if gap <= 0.0 or now_s - self._started_s >= s.time_limit_s or driven >= s.max_distance_m:
             self._over = True       # the controller's stop ramps the speeds to zero from here
             return None
         want_w = max(-s.max_angular_rps, min(s.max_angular_rps, s.turn_gain * bearing))

@@ -118,7 +118,7 @@ class ObstacleLimiter:
         free = free_distance(points, linear, angular, s)
         cap = min(linear, braking_speed(free, s.decel_mps2, s.reaction_s) if free > 0 else 0.0)
         need = self._clear_run(target)
-        if need is None or self._straight_free(points, target.bearing) >= need:  # type: ignore[union-attr]
+        if need is None or self.straight_free(points, target.bearing) >= need:  # type: ignore[union-attr]
             return Limited(cap, angular, free, "clear" if cap == linear else ("slowed" if cap > 0 else "blocked"))
         heading = self.detour_heading(points, target.bearing, need)  # type: ignore[union-attr]
         if heading is None:
@@ -137,7 +137,8 @@ class ObstacleLimiter:
             return None
         return min(s.detour_free_m, target.distance - s.robot_radius_m - s.stop_distance_m)
 
-    def _straight_free(self, points: np.ndarray, heading: float) -> float:
+    def straight_free(self, points: np.ndarray, heading: float) -> float:
+        """The free distance of a straight drive towards ``heading`` (rad, base frame) among ``points``."""
         c, n = math.cos(heading), math.sin(heading)
         rotated = np.column_stack((c * points[:, 0] + n * points[:, 1], -n * points[:, 0] + c * points[:, 1]))
         return free_distance(rotated, 1.0, 0.0, self.settings)
@@ -150,6 +151,6 @@ class ObstacleLimiter:
         for offset in offsets[1:]:
             for side in (1.0, -1.0):
                 heading = bearing + side * offset
-                if self._straight_free(points, heading) >= need_m:
+                if self.straight_free(points, heading) >= need_m:
                     return float(heading)
         return None

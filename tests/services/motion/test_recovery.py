@@ -26,6 +26,8 @@ from tests.services.motion.test_obstacles import K, column, depth_image, floor
 from tests.services.motion.test_search import DT, track_of
 
 PL2_AFTER_S = 1.0
+LIMITED = MotionSettings(safety=SafetySettings(enabled=True))
+"""The drive needs the obstacle limiter's view (without it, it does not start)."""
 
 
 @dataclass
@@ -38,23 +40,27 @@ class Run:
 def run(person: Callable[[float], tuple[float, float]], seconds: float, hidden_at_s: float,
         settings: MotionSettings | None = None, back_at_s: float | None = None,
         tracks_end_s: float | None = None, pl2: bool = True,
-        wall_x: float | None = None) -> Run:
+        wall_x: float | None = None, wall_from_s: float = 0.0, frames: bool = True) -> Run:
     """Close the loop: ``person(t)`` her map position; hidden from ``hidden_at_s``, back (PL 0)
     from ``back_at_s``; no tracks after ``tracks_end_s`` (a dead tracker); ``pl2``: the tracker
     reaches PL 2 (else it stays at PL 1); ``wall_x``: a wall 3 m wide across the path at this
-    map x, seen in the depth frames (no detour round it within the limiter's 0.45 rad)."""
-    core = MotionCore(settings or MotionSettings())
+    map x from ``wall_from_s``, seen in the depth frames (no detour round it within the limiter's
+    0.45 rad); ``frames``:
+    depth frames (the floor, and the wall) reach motion."""
+    core = MotionCore(settings or LIMITED)
     x = y = yaw = 0.0
     out = Run()
     stuck: tuple[float, float] | None = None
     for seq in range(round(seconds / DT)):
         t = seq * DT
-        if wall_x is not None:
+        layers = [floor()]
+        if wall_x is not None and t >= wall_from_s:
             # drawn square to the base's heading: near enough while it faces +x within 0.15 rad
             assert abs(yaw) < 0.15 and abs(y) < 0.1
-            frame_depth = depth_image(column(wall_x - x, (-1.5, 1.5)), floor())
+            layers.append(column(wall_x - x, (-1.5, 1.5)))
+        if frames:
             core.on_frame(RGBDFrame(stamp_ns=round(t * 1e9), seq=seq, intrinsics=K,
-                                    rgb=np.zeros((K.height, K.width, 3), np.uint8), depth=frame_depth))
+                                    rgb=np.zeros((K.height, K.width, 3), np.uint8), depth=depth_image(*layers)))
         her = map_to_robot(PlanarPoint(*person(t)), x, y, yaw)
         if tracks_end_s is None or t < tracks_end_s:
             seen = t < hidden_at_s or (back_at_s is not None and t >= back_at_s)
@@ -115,9 +121,14 @@ def test_her_last_velocity_carries_the_goal_on_but_only_a_little() -> None:
     assert x >= last_seen - 0.9                   # and past the plain last position's standoff
 
 
-def test_no_drive_at_pl_1_on_a_dead_tracker_or_when_turned_off() -> None:
+def test_no_drive_at_pl_1_without_an_obstacle_view_towards_something_in_the_way_or_when_turned_off() -> None:
     assert not recovering(run(stands, 8.0, hidden_at_s=2.0, pl2=False))
-    off = MotionSettings(recovery=RecoverySettings(enabled=False))
+    assert not recovering(run(stands, 8.0, hidden_at_s=2.0, frames=False))     # blind: it must see its way
+    no_limiter = MotionSettings(safety=SafetySettings(enabled=False))
+    assert not recovering(run(stands, 8.0, hidden_at_s=2.0, settings=no_limiter))
+    # she went behind a wall: driving there would face the wall, not where she comes back
+    assert not recovering(run(lambda t: (4.0, 0.0), 8.0, hidden_at_s=2.0, wall_x=2.6, wall_from_s=1.9))
+    off = MotionSettings(safety=SafetySettings(enabled=True), recovery=RecoverySettings(enabled=False))
     r = run(stands, 8.0, hidden_at_s=2.0, settings=off)
     assert not recovering(r) and all(c.linear == 0.0 for t, c in zip(r.times, r.commands) if t >= 2.5)
 
@@ -139,9 +150,10 @@ def test_seen_again_during_the_drive_it_follows_her() -> None:
 
 
 def test_the_drive_goes_through_the_obstacle_limiter() -> None:
-    """A wall between the robot and where she was: the drive stops at least the stop distance short."""
-    settings = MotionSettings(safety=SafetySettings(enabled=True))
-    r = run(lambda t: (4.0, 0.0), 14.0, hidden_at_s=2.0, settings=settings, wall_x=2.6)
-    assert recovering(r)
+    """A wall comes between while it drives (a door closing, people): it stops at least the stop
+    distance short."""
+    r = run(lambda t: (4.2, 0.0), 14.0, hidden_at_s=2.0, wall_x=2.6, wall_from_s=3.3)
+    drive = recovering(r)
+    assert drive and r.times[drive[0]] < 3.3
     closest = max(x for x, _, _ in r.poses)
     assert closest + 0.25 <= 2.6 - 0.4 + 0.02, closest   # base edge 0.4 m short of the wall
