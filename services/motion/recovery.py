@@ -81,6 +81,12 @@ class RecoverySettings(BaseModel):
     min_goal_m: float = Field(
         default=0.15, ge=0.0,
         description="a goal less than this beyond the standoff is not worth a drive (it only turns to face it), m")
+    detour_rad: float = Field(
+        default=0.45, ge=0.0,
+        description="the straight path to the standoff blocked, it still drives if a heading this close to it is "
+                    "free (the obstacle limiter's own detour reach: it then steers round what is in the way), rad")
+    detour_free_m: float = Field(
+        default=1.0, gt=0.0, description="such a heading must be free this far (the limiter's detour_free_m), m")
     time_limit_s: float = Field(default=6.0, gt=0.0, description="the drive ends after this long, s")
     max_distance_m: float = Field(default=2.5, gt=0.0, description="the drive ends after this far, m")
 
@@ -169,7 +175,7 @@ class Recovery:
             assert towards is not None
             gap = towards.distance - s.standoff_m
             self.refused = "near" if gap < s.min_goal_m else ("blind" if clear_m is None else (
-                "blocked" if clear_m(towards.bearing) < gap else ""))
+                "" if self._way_free(clear_m, towards.bearing, gap) else "blocked"))
             if self.refused:
                 self.refusals += 1
                 self._over = True
@@ -201,6 +207,17 @@ class Recovery:
         c, s = math.cos(pose.yaw), math.sin(pose.yaw)
         dx, dy = goal.x - pose.x, goal.y - pose.y
         return PlanarPoint(c * dx + s * dy, -s * dx + c * dy)
+
+    def _way_free(self, clear_m: Callable[[float], float], bearing: float, gap: float) -> bool:
+        """The straight path to the standoff is free, or one within ``detour_rad`` of it is free for
+        ``detour_free_m`` (the obstacle limiter then steers round what is in the way)."""
+        s = self.settings
+        if clear_m(bearing) >= gap:
+            return True
+        steps = max(1, round(s.detour_rad / 0.05))
+        need = min(gap, s.detour_free_m)
+        return any(clear_m(bearing + side * s.detour_rad * k / steps) >= need
+                   for k in range(1, steps + 1) for side in (1.0, -1.0))
 
     def held(self, linear: float, angular: float) -> None:
         """The speeds actually sent (after the obstacle limiter): the next step ramps from these."""

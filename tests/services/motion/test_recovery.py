@@ -18,7 +18,8 @@ import numpy as np
 
 from services.motion.controller import ControlOutput
 from services.motion.core import MotionCore, MotionSettings
-from services.motion.recovery import RecoverySettings
+from services.motion.obstacles import Pose
+from services.motion.recovery import Recovery, RecoverySettings
 from services.motion.safety import SafetySettings
 from shared.geometry import PlanarPoint, map_to_robot
 from shared.schemas import RGBDFrame
@@ -157,3 +158,20 @@ def test_the_drive_goes_through_the_obstacle_limiter() -> None:
     assert drive and r.times[drive[0]] < 3.3
     closest = max(x for x, _, _ in r.poses)
     assert closest + 0.25 <= 2.6 - 0.4 + 0.02, closest   # base edge 0.4 m short of the wall
+
+
+def test_a_blocked_straight_path_with_a_free_heading_beside_it_still_drives_and_the_limiter_steers() -> None:
+    """The pure core, with a scripted obstacle view: a man in the straight path to the standoff, the
+    way past him 0.3 rad to one side (bystander_at_the_turn); nothing free within 0.45 rad: it stands."""
+    def man_ahead(free_beside: float) -> Callable[[float], float]:
+        return lambda heading: 0.3 if abs(heading) < 0.2 else (free_beside if heading > 0.25 else 0.0)
+    goal_ahead = PlanarPoint(2.5, 0.0)
+    past_him = Recovery(RecoverySettings())
+    past_him.seen(goal_ahead, 0.0, 0.0, Pose())
+    assert past_him.drive(0.0, Pose(), 0.0, man_ahead(1.2)) is not None and past_him.refused == ""
+    walled = Recovery(RecoverySettings())
+    walled.seen(goal_ahead, 0.0, 0.0, Pose())
+    assert walled.drive(0.0, Pose(), 0.0, man_ahead(0.5)) is None and walled.refused == "blocked"
+    blind = Recovery(RecoverySettings())
+    blind.seen(goal_ahead, 0.0, 0.0, Pose())
+    assert blind.drive(0.0, Pose(), 0.0, None) is None and blind.refused == "blind"
