@@ -13,7 +13,8 @@ which the base, braking at ``decel_mps2`` after ``reaction_s``, stops within tha
 passes at ``side_margin_m`` (0.1 m: a doorway is not an obstacle ahead).
 
 When the straight path to her is blocked (something lies in it within ``detour_free_m``, or before
-her, while she is farther than ``clear_of_her_m``), the limiter looks for the heading nearest to
+her, while she is farther than ``clear_of_her_m`` and within ``detour_max_bearing_rad`` of straight
+ahead), the limiter looks for the heading nearest to
 her bearing, at most ``max_detour_rad`` off it (so she stays in view), whose straight path is free
 as far; the base turns in place towards it and drives along it once it points within
 ``drive_within_rad`` of it. With no such heading it stands (and may still turn towards her: a
@@ -39,14 +40,12 @@ class SafetySettings(BaseModel):
     model_config = ConfigDict(frozen=True, extra="forbid")
 
     enabled: bool = Field(
-        default=False,
-        description="limit commands by the obstacles seen in the depth image. Still off by default: on, "
-                    "tests/closed_loop's distractor test failed (session 10, 3 of 3 runs at load 9-20: once a search "
-                    "turn faced the wall, fixed by the search's depth rule; once with no search, her return out of "
-                    "view after the limiter's detour at the door frame; once her return never showed her face), "
-                    "while long_disappearance and "
-                    "short_disappearance passed; session 9's 8 demo scenarios held with it on, 0 collisions "
-                    "(docs/closed_loop.md)")
+        default=True,
+        description="limit commands by the obstacles seen in the depth image (issue 19: off, bystander_at_the_turn "
+                    "drove into a man, 3-6 bumps, ~10 s of contact). On by default since session 11: with the drive "
+                    "to where she was last seen, tests/closed_loop's three scenarios, the crossing test and "
+                    "tests/services/motion pass with it on (docs/closed_loop.md, session 11); false: nothing is "
+                    "limited (a base with its own obstacle stop)")
     stop_distance_m: float = Field(
         default=0.4, ge=0.0, description="the base stops at least this far (edge to obstacle) short of anything, m")
     robot_radius_m: float = Field(default=0.25, gt=0.0, description="the base's radius (the simulated one's), m")
@@ -59,6 +58,13 @@ class SafetySettings(BaseModel):
     clear_of_her_m: float = Field(
         default=1.0, gt=0.0, description="farther than this from her, a blocked path makes the base detour, m")
     max_detour_rad: float = Field(default=0.45, ge=0.0, description="a detour heading at most this far off hers")
+    detour_max_bearing_rad: float = Field(
+        default=0.3, ge=0.0,
+        description="a detour only while she is this close to straight ahead (half the field of view is 0.51 "
+                    "rad); farther to the side the command is only slowed or stopped, its turn towards her kept. "
+                    "Why: in distractor the detour at the door frame steered by a heading 0.45 rad off hers "
+                    "(+0.1 rad/s) while she walked out of the left of the image, and she came back out of view "
+                    "(tests/closed_loop, 4 of 4 runs with the limiter on, sessions 10-11), rad")
     detour_free_m: float = Field(default=1.0, gt=0.0, description="a detour heading's path is free this far, m")
     drive_within_rad: float = Field(default=0.15, gt=0.0, description="drive along the detour once this close")
     turn_gain: float = Field(default=2.0, gt=0.0, description="turn rate per rad towards the detour heading")
@@ -118,6 +124,8 @@ class ObstacleLimiter:
         free = free_distance(points, linear, angular, s)
         cap = min(linear, braking_speed(free, s.decel_mps2, s.reaction_s) if free > 0 else 0.0)
         need = self._clear_run(target)
+        if need is not None and abs(target.bearing) > s.detour_max_bearing_rad:  # type: ignore[union-attr]
+            need = None          # at the side of the image: a detour would turn the camera away from her
         if need is None or self.straight_free(points, target.bearing) >= need:  # type: ignore[union-attr]
             return Limited(cap, angular, free, "clear" if cap == linear else ("slowed" if cap > 0 else "blocked"))
         heading = self.detour_heading(points, target.bearing, need)  # type: ignore[union-attr]

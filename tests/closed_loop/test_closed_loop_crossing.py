@@ -39,7 +39,7 @@ LOCKSTEP_EXTRAS = ("tracker=--lockstep", "reid=--lockstep", "motion=--lockstep")
 
 def test_a_lookalike_crossing_in_front_is_caught_not_learned_and_not_run_into(
         free_port: int, tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
-    monkeypatch.setenv("HF_MOTION_SAFETY_ENABLED", "true")    # the obstacle limiter (off by default)
+    monkeypatch.setenv("HF_MOTION_SAFETY_ENABLED", "true")    # the obstacle limiter (the default; kept explicit)
     monkeypatch.setenv("HF_REID_IDENTITY_ENABLED", "false")   # the tracker's own catch (module docstring)
     with running_graph(free_port, tmp_path, extras=LOCKSTEP_EXTRAS) as (graph, watch):
         with graph.sim("lookalike_crossing", "--lockstep", "--lockstep-reid", "--seed", str(SEED),

@@ -117,6 +117,19 @@ def test_a_man_between_robot_and_target_makes_it_turn_in_place_then_drive_round_
     assert out.linear == 0.0 and out.angular == 0.0 and out.action == "blocked"
 
 
+def test_with_her_at_the_side_of_the_image_a_blocked_path_only_slows_and_keeps_the_turn_towards_her() -> None:
+    """distractor: a detour heading 0.45 rad off her bearing turned the camera away from her as she
+    walked out of the side of the image at the door frame; there the command is only capped."""
+    limiter = ObstacleLimiter(SAFE)
+    her = PlanarPoint(3.0 * math.cos(0.4), 3.0 * math.sin(0.4))          # 0.4 rad left: near the image edge
+    frame = np.array([[1.0, y] for y in np.linspace(-0.2, 0.6, 17)])      # across both paths
+    out = limiter.limit(1.0, 0.3, frame, her)
+    assert out.action == "slowed" and out.angular == 0.3 and out.linear < 1.0
+    centred = limiter.limit(1.0, 0.0, frame @ np.array([[math.cos(0.4), -math.sin(0.4)],
+                                                        [math.sin(0.4), math.cos(0.4)]]), PlanarPoint(3.0, 0.0))
+    assert centred.action == "detour"                                    # the same, straight ahead: round it
+
+
 def test_a_wall_of_obstacles_leaves_no_detour_and_the_base_stands() -> None:
     wall = np.array([[0.9, y] for y in np.linspace(-2, 2, 81)])
     out = ObstacleLimiter(SAFE).limit(1.0, 0.3, wall, PlanarPoint(3.0, 0.0))
