@@ -81,7 +81,8 @@ class Metrics(BaseModel):
                     "by back-projection where the truth has no visible ids)")
     time_following_background_s: float = Field(description="commanding motion with the track on no person")
     stop_after_vanish_s: tuple[float | None, ...] = Field(
-        description="per disappearance: sim s until commands are zero")
+        description="per disappearance: sim s until commands are zero (or a recovery drive / search turn, "
+                    "which follow a stop)")
     follow_after_return_s: tuple[float | None, ...] = Field(
         description="per return: sim s until following the target again")
     standing_in_view_s: float = Field(default=0.0, description="sim s commanded to stand while she was in view")
@@ -235,8 +236,12 @@ def compute_metrics(truth: Sequence[Received[GroundTruth]], tracks: Sequence[Rec
         return truth[max(bisect.bisect_right(truth_logs, log_ns) - 1, 0)].msg.stamp_ns / 1e9
 
     vanished, returned = visibility_events(truth, settings)
+    # stopped: a zero command, or a recovery drive or search turn (they start only after a zero
+    # command at PL 2: she vanished again while the robot, no longer following, drove to where it
+    # last saw her; services/motion/recovery.py)
     stops = tuple(next((sim_s(c.log_ns) - sim_s(t) for c in commands
-                        if c.log_ns >= t and not moving(c.msg, settings.moving_eps)), None)
+                        if c.log_ns >= t and (not moving(c.msg, settings.moving_eps)
+                                              or c.msg.reason in ("recovering", "searching"))), None)
                   for t in vanished)
 
     def follows_target(c: Received[VelocityCommand]) -> bool:

@@ -83,6 +83,21 @@ def test_never_following_again_and_never_stopping_are_reported_as_none() -> None
     assert m.stop_after_vanish_s == (None,) and m.follow_after_return_s == (None,)
 
 
+def test_a_recovery_drive_under_way_when_she_vanishes_is_already_stopped_following() -> None:
+    """She vanishes while the robot, stopped before at PL 2, drives slowly to where it last saw her
+    (services/motion/recovery.py): it is not following her, so the stop is at once; a following
+    command there is not."""
+    truth, tracks, commands, frames = scripted_run()
+    vanish_log = 2e9 + VANISH * 1e9
+    def during(reason: str) -> list:
+        return [c if not vanish_log - 0.2e9 <= c.log_ns < vanish_log + 1.0e9 else
+                Received(c.log_ns, c.msg.model_copy(update={"linear": 0.2, "reason": reason})) for c in commands]
+    m = compute_metrics(truth, tracks, during("recovering"), frames)
+    assert m.stop_after_vanish_s[0] == pytest.approx(0.0, abs=1.5 / FPS)
+    late = compute_metrics(truth, tracks, during("following"), frames)
+    assert late.stop_after_vanish_s[0] > 0.9
+
+
 def test_without_frames_there_is_no_latency_figure() -> None:
     truth, tracks, commands, _ = scripted_run()
     m = compute_metrics(truth, tracks, commands, [])
