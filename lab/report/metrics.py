@@ -121,6 +121,24 @@ def moving(command: VelocityCommand, eps: float) -> bool:
     return abs(command.linear) > eps or abs(command.angular) > eps
 
 
+def stopped_following(commands: Sequence[VelocityCommand], eps: float) -> list[bool]:
+    """Per command: whether the robot has stopped following. A zero command has; so has a recovery
+    drive or search turn (``recovering``/``searching``) that came after a zero command with no
+    following command since (she vanished again while the robot, stopped at PL 2, drove to where it
+    last saw her: services/motion/recovery.py). One *instead of* the stop has not."""
+    out, zero_since_following = [], False
+    for c in commands:
+        if not moving(c, eps):
+            zero_since_following = True
+            out.append(True)
+        elif c.reason in ("recovering", "searching"):
+            out.append(zero_since_following)
+        else:
+            zero_since_following = False
+            out.append(False)
+    return out
+
+
 def _percentile(values: Sequence[float], q: float) -> float | None:
     return float(np.percentile(np.asarray(values, dtype=np.float64), q)) if values else None
 
@@ -236,12 +254,8 @@ def compute_metrics(truth: Sequence[Received[GroundTruth]], tracks: Sequence[Rec
         return truth[max(bisect.bisect_right(truth_logs, log_ns) - 1, 0)].msg.stamp_ns / 1e9
 
     vanished, returned = visibility_events(truth, settings)
-    # stopped: a zero command, or a recovery drive or search turn (they start only after a zero
-    # command at PL 2: she vanished again while the robot, no longer following, drove to where it
-    # last saw her; services/motion/recovery.py)
-    stops = tuple(next((sim_s(c.log_ns) - sim_s(t) for c in commands
-                        if c.log_ns >= t and (not moving(c.msg, settings.moving_eps)
-                                              or c.msg.reason in ("recovering", "searching"))), None)
+    halted = stopped_following([c.msg for c in commands], settings.moving_eps)
+    stops = tuple(next((sim_s(c.log_ns) - sim_s(t) for c, h in zip(commands, halted) if c.log_ns >= t and h), None)
                   for t in vanished)
 
     def follows_target(c: Received[VelocityCommand]) -> bool:

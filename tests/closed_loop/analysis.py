@@ -35,7 +35,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 from lab.report.judge import Judgement, braking, judge
-from lab.report.metrics import moving
+from lab.report.metrics import moving, stopped_following
 from shared.schemas import GroundTruth, PersonState, VelocityCommand
 from tests.closed_loop.graph import Streams
 from tests.closed_loop.image_boxes import (
@@ -195,7 +195,10 @@ def judge_absences(streams: Streams) -> list[Verdict]:
     verdicts = []
     for absence in absences(streams.truth):
         vanish_wall = clock.wall_at(absence.vanished_s)
-        stop = next((w for w, c in streams.commands if w >= vanish_wall and stopped(c)), None)
+        # a recovery drive or search turn after a zero command (at PL 2) has stopped following as well
+        halted = stopped_following([c for _, c in streams.commands], MOVING_EPS)
+        stop = next((w for (w, c), h in zip(streams.commands, halted)
+                     if w >= vanish_wall and (stopped(c) or (h and c.reason in ("recovering", "searching")))), None)
         reference = absence.face_back_s if absence.face_back_s is not None else absence.returned_s
         follow = None
         if absence.returned_s is not None:

@@ -90,12 +90,23 @@ def test_a_recovery_drive_under_way_when_she_vanishes_is_already_stopped_followi
     truth, tracks, commands, frames = scripted_run()
     vanish_log = 2e9 + VANISH * 1e9
     def during(reason: str) -> list:
-        return [c if not vanish_log - 0.2e9 <= c.log_ns < vanish_log + 1.0e9 else
-                Received(c.log_ns, c.msg.model_copy(update={"linear": 0.2, "reason": reason})) for c in commands]
+        """A zero command 0.4-0.2 s before she vanishes (the stop at PL 2), then ``reason`` at 0.2 m/s."""
+        out = []
+        for c in commands:
+            if vanish_log - 0.4e9 <= c.log_ns < vanish_log - 0.2e9:
+                c = Received(c.log_ns, c.msg.model_copy(update={"linear": 0.0, "reason": "stopped-lost"}))
+            elif vanish_log - 0.2e9 <= c.log_ns < vanish_log + 1.0e9:
+                c = Received(c.log_ns, c.msg.model_copy(update={"linear": 0.2, "reason": reason}))
+            out.append(c)
+        return out
     m = compute_metrics(truth, tracks, during("recovering"), frames)
     assert m.stop_after_vanish_s[0] == pytest.approx(0.0, abs=1.5 / FPS)
     late = compute_metrics(truth, tracks, during("following"), frames)
     assert late.stop_after_vanish_s[0] > 0.9
+    # a recovery drive straight after following, with no zero command between, is no stop
+    instead = [Received(c.log_ns, c.msg.model_copy(update={"reason": "recovering"})) if c.msg.linear == 0.5
+               and vanish_log - 0.5e9 <= c.log_ns else c for c in commands]
+    assert compute_metrics(truth, tracks, instead, frames).stop_after_vanish_s[0] > 0.25
 
 
 def test_without_frames_there_is_no_latency_figure() -> None:
