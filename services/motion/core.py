@@ -159,7 +159,8 @@ class MotionCore:
             if limited.linear != out.linear or limited.angular != out.angular:
                 self.limited_commands += 1
                 self.controller.hold(limited.linear, limited.angular)
-                self.recovery.held(limited.linear, limited.angular)
+                if out.reason == "recovering":   # only the drive's own speeds: a stale hold once started it at 0.92 m/s
+                    self.recovery.held(limited.linear, limited.angular)
                 reason: StopReason = "recovering" if out.reason == "recovering" else "limit"
                 out = ControlOutput(limited.linear, limited.angular, reason, out.source_stamp_ns)
         self._sent = (out.linear, out.angular)

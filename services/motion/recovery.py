@@ -181,6 +181,7 @@ class Recovery:
                 self._over = True
                 return None
             self._started_s, self._start = now_s, pose
+            self._linear = self._angular = 0.0     # it starts from the stop, whatever was held before
         goal, start = self._goal, self._start
         assert goal is not None and start is not None
         dx, dy = goal.x - pose.x, goal.y - pose.y

@@ -175,3 +175,14 @@ def test_a_blocked_straight_path_with_a_free_heading_beside_it_still_drives_and_
     blind = Recovery(RecoverySettings())
     blind.seen(goal_ahead, 0.0, 0.0, Pose())
     assert blind.drive(0.0, Pose(), 0.0, None) is None and blind.refused == "blind"
+
+
+def test_the_drive_starts_from_standstill_and_never_exceeds_its_cap_whatever_was_held_before() -> None:
+    """A closed-loop run once started the drive at 0.92 m/s: the limiter's hold of the brake ramp
+    before the stop had been taken for the drive's own speed."""
+    recovery = Recovery(RecoverySettings())
+    recovery.seen(PlanarPoint(2.5, 0.0), 0.0, 0.0, Pose())
+    recovery.held(0.92, 0.0)                      # a limited command before the stop
+    speeds = [recovery.drive(0.1 * k, Pose(), 0.1 if k else 0.0, lambda heading: 3.0) for k in range(30)]
+    linear = [s[0] for s in speeds if s is not None]
+    assert linear and linear[0] <= 0.05 and max(linear) <= RecoverySettings().max_linear_mps + 1e-9
