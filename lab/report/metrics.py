@@ -81,7 +81,8 @@ class Metrics(BaseModel):
                     "by back-projection where the truth has no visible ids)")
     time_following_background_s: float = Field(description="commanding motion with the track on no person")
     stop_after_vanish_s: tuple[float | None, ...] = Field(
-        description="per disappearance: sim s until commands are zero")
+        description="per disappearance: sim s until commands are zero (or a recovery drive / search turn, "
+                    "which follow a stop)")
     follow_after_return_s: tuple[float | None, ...] = Field(
         description="per return: sim s until following the target again")
     standing_in_view_s: float = Field(default=0.0, description="sim s commanded to stand while she was in view")
@@ -118,6 +119,24 @@ def true_distance(truth: GroundTruth) -> float | None:
 
 def moving(command: VelocityCommand, eps: float) -> bool:
     return abs(command.linear) > eps or abs(command.angular) > eps
+
+
+def stopped_following(commands: Sequence[VelocityCommand], eps: float) -> list[bool]:
+    """Per command: whether the robot has stopped following. A zero command has; so has a recovery
+    drive or search turn (``recovering``/``searching``) that came after a zero command with no
+    following command since (she vanished again while the robot, stopped at PL 2, drove to where it
+    last saw her: services/motion/recovery.py). One *instead of* the stop has not."""
+    out, zero_since_following = [], False
+    for c in commands:
+        if not moving(c, eps):
+            zero_since_following = True
+            out.append(True)
+        elif c.reason in ("recovering", "searching"):
+            out.append(zero_since_following)
+        else:
+            zero_since_following = False
+            out.append(False)
+    return out
 
 
 def _percentile(values: Sequence[float], q: float) -> float | None:
@@ -235,8 +254,8 @@ def compute_metrics(truth: Sequence[Received[GroundTruth]], tracks: Sequence[Rec
         return truth[max(bisect.bisect_right(truth_logs, log_ns) - 1, 0)].msg.stamp_ns / 1e9
 
     vanished, returned = visibility_events(truth, settings)
-    stops = tuple(next((sim_s(c.log_ns) - sim_s(t) for c in commands
-                        if c.log_ns >= t and not moving(c.msg, settings.moving_eps)), None)
+    halted = stopped_following([c.msg for c in commands], settings.moving_eps)
+    stops = tuple(next((sim_s(c.log_ns) - sim_s(t) for c, h in zip(commands, halted) if c.log_ns >= t and h), None)
                   for t in vanished)
 
     def follows_target(c: Received[VelocityCommand]) -> bool:

@@ -83,6 +83,32 @@ def test_never_following_again_and_never_stopping_are_reported_as_none() -> None
     assert m.stop_after_vanish_s == (None,) and m.follow_after_return_s == (None,)
 
 
+def test_a_recovery_drive_under_way_when_she_vanishes_is_already_stopped_following() -> None:
+    """She vanishes while the robot, stopped before at PL 2, drives slowly to where it last saw her
+    (services/motion/recovery.py): it is not following her, so the stop is at once; a following
+    command there is not."""
+    truth, tracks, commands, frames = scripted_run()
+    vanish_log = 2e9 + VANISH * 1e9
+    def during(reason: str) -> list:
+        """A zero command 0.4-0.2 s before she vanishes (the stop at PL 2), then ``reason`` at 0.2 m/s."""
+        out = []
+        for c in commands:
+            if vanish_log - 0.4e9 <= c.log_ns < vanish_log - 0.2e9:
+                c = Received(c.log_ns, c.msg.model_copy(update={"linear": 0.0, "reason": "stopped-lost"}))
+            elif vanish_log - 0.2e9 <= c.log_ns < vanish_log + 1.0e9:
+                c = Received(c.log_ns, c.msg.model_copy(update={"linear": 0.2, "reason": reason}))
+            out.append(c)
+        return out
+    m = compute_metrics(truth, tracks, during("recovering"), frames)
+    assert m.stop_after_vanish_s[0] == pytest.approx(0.0, abs=1.5 / FPS)
+    late = compute_metrics(truth, tracks, during("following"), frames)
+    assert late.stop_after_vanish_s[0] > 0.9
+    # a recovery drive straight after following, with no zero command between, is no stop
+    instead = [Received(c.log_ns, c.msg.model_copy(update={"reason": "recovering"})) if c.msg.linear == 0.5
+               and vanish_log - 0.5e9 <= c.log_ns else c for c in commands]
+    assert compute_metrics(truth, tracks, instead, frames).stop_after_vanish_s[0] > 0.25
+
+
 def test_without_frames_there_is_no_latency_figure() -> None:
     truth, tracks, commands, _ = scripted_run()
     m = compute_metrics(truth, tracks, commands, [])
