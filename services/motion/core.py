@@ -11,7 +11,7 @@ the target's body (``services.motion.obstacles``); every command then passes the
 (``services.motion.safety``), which slows, stops or turns the base so that it never drives within
 ``safety.stop_distance_m`` of anything but her. Without depth frames nothing is limited.
 
-Stopped at PL 2 (a zero command went out, the track is fresh), the base drives slowly to a
+Stopped at PL 2 (a zero command went out, the track is fresh), the base may (off by default) drive slowly to a
 standoff from her last credible position (``services.motion.recovery``; reason ``recovering``,
 through the obstacle limiter), then, after losing her at the side of the image, it turns in place
 towards her predicted bearing (``services.motion.search``; reason ``searching``, linear exactly 0: a round

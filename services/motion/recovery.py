@@ -55,10 +55,14 @@ class RecoverySettings(BaseModel):
     model_config = ConfigDict(frozen=True, extra="forbid")
 
     enabled: bool = Field(
-        default=True,
+        default=False,
         description="after the stop at PL 2, drive slowly to a standoff from her last credible position (issue 19: "
                     "where she went round a door frame or behind a man no turn in place shows her, only moving "
-                    "can; lab.report.sightline); false: stand (or only the search turn)")
+                    "can; lab.report.sightline). Off by default since the 36-run table of session 11 (12 scenarios "
+                    "x 3 seeds, limiter on): it drove in 11 runs and gave FollowBench success in none; in "
+                    "indoor_route it drove away from where she came back (seed 1: never followed again, seed 3: "
+                    "6.93 s; with it off 0.57 s and no loss); it only shortened passer_between's re-follow "
+                    "(1.6-1.8 s to 0.5 s, both within the 3 s goal); false: stand (or only the search turn)")
     max_linear_mps: float = Field(
         default=0.3, gt=0.0, le=1.2,
         description="speed cap of the drive, m/s: it cannot see her, so it must stop for anything within a short "

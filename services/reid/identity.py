@@ -61,10 +61,13 @@ class IdentitySettings(BaseModel):
     mismatch_checks: int = Field(default=2, ge=1, description="failed checks in a row on one track that confirm "
                                  "the mismatch (PL 2)")
     max_nose_offset: float = Field(
-        default=0.5, gt=0.0,
+        default=0.3, gt=0.0,
         description="only a face whose nose tip lies within this many eye distances of the eyes' midpoint (about "
         "frontal) can fail the check. Her own near-profile scored 0.07-0.19 in distractor seed 1 (nose 1.2-1.8 "
-        "eye distances off) and stopped the robot 1.4 s; her frontal face there: 0.87-0.88, nose 0.05-0.06 off")
+        "eye distances off) and stopped the robot 1.4 s; her frontal face there: 0.87-0.88, nose 0.05-0.06 off. "
+        "0.5 until session 11: her three-quarter profile at 0.6-0.7 m (indoor_route seed 2, turn_and_fast seed 3; "
+        "nose 0.51-0.58 off in the frames around the check) scored 0.23 and failed it, and in indoor_route she was "
+        "lost for good; the simulated frontal faces at enrolment lie at 0.00-0.07 in every scenario")
     min_face_px: float = Field(default=20.0, gt=0.0, description="narrower faces are ignored (as in the search)")
     head_reach: float = Field(default=0.3, ge=0.0, description="a face centre may lie this many box heights above "
                               "the box top and still be on the box")

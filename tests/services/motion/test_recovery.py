@@ -27,7 +27,9 @@ from tests.services.motion.test_obstacles import K, column, depth_image, floor
 from tests.services.motion.test_search import DT, track_of
 
 PL2_AFTER_S = 1.0
-LIMITED = MotionSettings(safety=SafetySettings(enabled=True))
+DRIVE = RecoverySettings(enabled=True)
+"""The drive is off by default (docs/following.md); these tests turn it on."""
+LIMITED = MotionSettings(safety=SafetySettings(enabled=True), recovery=DRIVE)
 """The drive needs the obstacle limiter's view (without it, it does not start)."""
 
 
@@ -125,7 +127,7 @@ def test_her_last_velocity_carries_the_goal_on_but_only_a_little() -> None:
 def test_no_drive_at_pl_1_without_an_obstacle_view_towards_something_in_the_way_or_when_turned_off() -> None:
     assert not recovering(run(stands, 8.0, hidden_at_s=2.0, pl2=False))
     assert not recovering(run(stands, 8.0, hidden_at_s=2.0, frames=False))     # blind: it must see its way
-    no_limiter = MotionSettings(safety=SafetySettings(enabled=False))
+    no_limiter = MotionSettings(safety=SafetySettings(enabled=False), recovery=DRIVE)
     assert not recovering(run(stands, 8.0, hidden_at_s=2.0, settings=no_limiter))
     # she went behind a wall: driving there would face the wall, not where she comes back
     assert not recovering(run(lambda t: (4.0, 0.0), 8.0, hidden_at_s=2.0, wall_x=2.6, wall_from_s=1.9))
@@ -166,13 +168,13 @@ def test_a_blocked_straight_path_with_a_free_heading_beside_it_still_drives_and_
     def man_ahead(free_beside: float) -> Callable[[float], float]:
         return lambda heading: 0.3 if abs(heading) < 0.2 else (free_beside if heading > 0.25 else 0.0)
     goal_ahead = PlanarPoint(2.5, 0.0)
-    past_him = Recovery(RecoverySettings())
+    past_him = Recovery(DRIVE)
     past_him.seen(goal_ahead, 0.0, 0.0, Pose())
     assert past_him.drive(0.0, Pose(), 0.0, man_ahead(1.2)) is not None and past_him.refused == ""
-    walled = Recovery(RecoverySettings())
+    walled = Recovery(DRIVE)
     walled.seen(goal_ahead, 0.0, 0.0, Pose())
     assert walled.drive(0.0, Pose(), 0.0, man_ahead(0.5)) is None and walled.refused == "blocked"
-    blind = Recovery(RecoverySettings())
+    blind = Recovery(DRIVE)
     blind.seen(goal_ahead, 0.0, 0.0, Pose())
     assert blind.drive(0.0, Pose(), 0.0, None) is None and blind.refused == "blind"
 
@@ -180,7 +182,7 @@ def test_a_blocked_straight_path_with_a_free_heading_beside_it_still_drives_and_
 def test_the_drive_starts_from_standstill_and_never_exceeds_its_cap_whatever_was_held_before() -> None:
     """A closed-loop run once started the drive at 0.92 m/s: the limiter's hold of the brake ramp
     before the stop had been taken for the drive's own speed."""
-    recovery = Recovery(RecoverySettings())
+    recovery = Recovery(DRIVE)
     recovery.seen(PlanarPoint(2.5, 0.0), 0.0, 0.0, Pose())
     recovery.held(0.92, 0.0)                      # a limited command before the stop
     speeds = [recovery.drive(0.1 * k, Pose(), 0.1 if k else 0.0, lambda heading: 3.0) for k in range(30)]

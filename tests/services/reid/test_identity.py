@@ -68,6 +68,14 @@ def test_a_near_profile_cannot_fail_the_check_but_a_frontal_face_can() -> None:
     assert verdict is not None and verdict.verdict == "failed"
 
 
+def test_her_three_quarter_profile_close_up_cannot_fail_the_check() -> None:
+    # indoor_route seed 2 (session 11): at 0.6 m her turned face scored 0.23 with the nose about half an
+    # eye distance off the eyes' midpoint (eyes 8 px apart in a 36 px face: a frontal face has 0.45 of its width)
+    three_quarter = [[172.0, 201.0], [180.0, 201.0], [179.6, 213.0], [177.0, 227.0], [183.0, 227.0]]
+    assert 0.4 < nose_offset(three_quarter) < 0.5
+    assert checker().judge(0, BOX, [ScoredFace(ON_BOX, 0.23, nose_offset(three_quarter))]) is None
+
+
 def test_a_face_between_the_thresholds_is_no_evidence() -> None:
     # her face turned or blurred scores below the match threshold but above the mismatch one
     assert checker().judge(0, BOX, [ScoredFace(ON_BOX, 0.35)]) is None
