@@ -126,6 +126,12 @@ def p90(values: list[float]) -> float:
     return sorted(values)[min(len(values) - 1, round(0.9 * (len(values) - 1)))]
 
 
+def print_pl0(at_pl0: list[float], extra: str = "") -> None:
+    """The summary line of the PL 0 windows' CPU shares (%)."""
+    print(f"  PL 0: {len(at_pl0)} windows, median {statistics.median(at_pl0):.1f} %, p90 {p90(at_pl0):.1f} %, "
+          f"below 5 %: {sum(c < 5 for c in at_pl0)}{extra}")
+
+
 def run(scenario: str, seed: int, out: Path, env: dict[str, str], profile: bool) -> list[float]:
     report = out / f"{scenario}-seed{seed}"
     load = os.getloadavg()
@@ -147,8 +153,7 @@ def run(scenario: str, seed: int, out: Path, env: dict[str, str], profile: bool)
     print("  per window (s, PLs, CPU %, fps):", " ".join(
         f"{w.start_s:.0f}:{''.join(map(str, sorted(w.pls))) or '-'}:{w.cpu:.1f}:{w.fps:.0f}" for w in rows))
     if at_pl0:
-        print(f"  PL 0: {len(at_pl0)} windows, median {statistics.median(at_pl0):.1f} %, p90 {p90(at_pl0):.1f} %, "
-              f"below 5 %: {sum(c < 5 for c in at_pl0)}; camera {statistics.median(fps):.0f} fps (median)")
+        print_pl0(at_pl0, f"; camera {statistics.median(fps):.0f} fps (median)")
     return at_pl0
 
 

@@ -27,7 +27,7 @@ import time
 from collections import defaultdict
 from pathlib import Path
 
-from lab.reid.loopcpu import cpu_ticks, p90
+from lab.reid.loopcpu import cpu_ticks, p90, print_pl0
 from shared.bus import ZenohBus
 from shared.codec import peek_header
 from shared.recording.mcapfile import RecordingReader
@@ -120,8 +120,7 @@ def replay(folder: Path, fps: float, env: dict[str, str]) -> list[float]:
           f"{os.getloadavg()[0]:.2f}")
     print("  per window (PLs, CPU %):", " ".join(f"{''.join(map(str, sorted(p))) or '-'}:{c:.1f}" for p, c in rows))
     if at_pl0:
-        print(f"  PL 0: {len(at_pl0)} windows, median {statistics.median(at_pl0):.1f} %, p90 {p90(at_pl0):.1f} %, "
-              f"below 5 %: {sum(c < 5 for c in at_pl0)}")
+        print_pl0(at_pl0)
     return at_pl0
 
 
